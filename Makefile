@@ -5,7 +5,7 @@
 #   make test SANITIZE=1 the same under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench           frame-time table, degree and pixel sweeps, plots (bench/out/)
 #   make bench-peers     equal-work whole-process times against surf and jsurf
-#   make accuracy        agreement of every path with the certified renderer
+#   make accuracy        the full accuracy test against the certified renderer
 #   make deps            install missing Debian packages only
 #   make fuzz            run each libFuzzer target for FUZZ_SECONDS (60) s
 #   make gallery         contact sheet of surfaces/ in build/gallery.png
@@ -108,17 +108,27 @@ gallery: deps
 	@$(MAKE) --no-print-directory -s $(BUILD)/algsurf-render
 	@sh tools/gallery.sh $(BUILD) $(BUILD)/gallery.png $(GALLERY_SIDE)
 
-# The accuracy table of docs/DESIGN.md: each surface with its own clip, the
-# default sphere and a sphere of radius 3, at 256x256, against the
-# certified renderer. ACCURACY_SURFACES and ACCURACY_FLAGS override.
-ACCURACY_SURFACES ?= $(addprefix surfaces/,sphere.surf torus.surf \
-    clebsch.surf kummer.surf barth6.surf chmutov8.surf barth10.surf \
-    chmutov12.surf chmutov16.surf chmutov20.surf) \
-    $(sort $(wildcard tests/accuracy/*.surf))
-ACCURACY_FLAGS ?=
+# The accuracy test of docs/DESIGN.md: every surface of surfaces/ and
+# tests/accuracy/ with its own clip, the default sphere and a sphere of
+# radius 3, at 256x256, default options, through EGL and OSMesa, against
+# the certified renderer (its frames kept in ACCURACY_CACHE, so a rerun
+# only draws). Fails if any row falls short. ACCURACY_SURFACES,
+# ACCURACY_BACKENDS and ACCURACY_FLAGS override (e.g. ACCURACY_FLAGS=
+# '--paths gpu,double,cpu' for the other paths too).
+ACCURACY_SURFACES ?= $(sort $(wildcard surfaces/*.surf)) \
+    tests/accuracy/chmutov_pn16.surf
+ACCURACY_BACKENDS ?= egl-surfaceless osmesa
+ACCURACY_CACHE ?= $(BUILD)/accuracy-cache
+ACCURACY_FLAGS ?= --paths gpu
 accuracy: deps
 	@$(MAKE) --no-print-directory all
-	@$(BUILD)/algsurf-accuracy $(ACCURACY_FLAGS) $(ACCURACY_SURFACES)
+	@mkdir -p $(ACCURACY_CACHE)
+	@rc=0; for b in $(ACCURACY_BACKENDS); do \
+	    echo "== $$b"; \
+	    $(BUILD)/algsurf-accuracy --strict --backend $$b \
+	        --cache $(ACCURACY_CACHE) $(ACCURACY_FLAGS) \
+	        $(ACCURACY_SURFACES) || rc=1; \
+	done; exit $$rc
 
 # Rewrite the golden images in tests/golden/ from this machine's renders.
 golden: all $(BUILD)/tests/test_gl

@@ -51,9 +51,9 @@ bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
     REAL near;
     bool lost;
     REAL t = tile_root(c, ta, tb, near, lost, iters);
-    // the bound is at most POLY_ERR: its sum only where that is in doubt
-    uncertain = lost || (near < POLY_ERR &&
-        near < poly_err(slot, REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bv));
+    uncertain = list_uncertain &&
+        ray_uncertain(slot, REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bv,
+                      c, ta, tb, t, near, lost, s.info.y - s.info.x);
 #if SING
 #if !FULL_PIXEL
     REAL cu[N];

@@ -127,6 +127,134 @@ REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
     return ta + t * (tb - ta);
 }
 
+// Uncertain pixels (docs/DESIGN.md, "Uncertain pixels").
+// Depth a hit may be off by and still count as found (in w), and the
+// subdivision depth of the exclusion test below.
+#define UNC_DW 1.0e-5
+#define UNC_SPREAD 2.0e-5
+#define UNC_GAP 5.0e-5
+// Typical rounding as a share of the worst case POLY_ERR bounds (the
+// estimates below; the bound itself keeps the cheap test of tile_root).
+#define UNC_TYPICAL 0.125
+#define UNC_DEPTH 16
+#define UNC_STEPS 96
+
+// Whether c changes sign among c[0..kmax).
+bool sign_change_below(REAL c[N], int kmax)
+{
+    bool pos = false, neg = false;
+    for (int k = 0; k < N; k++)
+        if (k < kmax) {
+            pos = pos || c[k] > 0.0;
+            neg = neg || c[k] < 0.0;
+        }
+    return pos && neg;
+}
+
+// How close c comes to zero on [0, hi] where it has no root, by the
+// exclusion test the root finder relies on: [0, hi] is halved until each
+// piece's polygon (restricted from c, so its rounding does not grow with
+// the depth) has one sign; the result is the smallest |coefficient| of
+// those pieces, or 0 where a piece of width 2^-UNC_DEPTH still changes
+// sign (a root, or roots closer than that) or the steps run out.
+REAL exclusion_near(REAL c[N], REAL hi)
+{
+    REAL near = 3.0e38;
+    int level = 0;
+    uint idx = 0u;
+    for (int it = 0; it < UNC_STEPS; it++) {
+        REAL w = hi / REAL(1u << uint(level));
+        REAL p[N];
+        bern_restrict(c, REAL(idx) * w, REAL(idx + 1u) * w, p);
+        if (has_sign_change(p)) {
+            if (level == UNC_DEPTH)
+                return 0.0;
+            level++;
+            idx *= 2u;
+            continue;
+        }
+        near = min(near, min_abs(p, N));
+        while ((idx & 1u) == 1u) {
+            idx >>= 1;
+            level--;
+        }
+        if (level == 0)
+            return near;
+        idx++;
+    }
+    return 0.0;
+}
+
+// How far the root s of c may move when the coefficients move by err:
+// the d with |c'(s)| d + |c''(s)| d^2 / 2 = err (a root near a double one,
+// or a tangency taken for a root, moves by about the square root of err).
+REAL root_spread(REAL c[N], REAL s, REAL err, out bool quad)
+{
+    REAL h = 1.0 / 64.0;
+    REAL d1 = abs(bern_eval_deriv(c, s));
+    REAL d2 = abs(bern_eval_deriv(c, min(s + h, REAL(1.0))) -
+                  bern_eval_deriv(c, max(s - h, REAL(0.0)))) / (2.0 * h);
+    quad = d2 * err >= 0.1 * d1 * d1;
+    if (d2 * err < 1e-3 * d1 * d1)
+        return err / d1; // the linear term rules
+    return 2.0 * err / (d1 + sqrt(d1 * d1 + 2.0 * d2 * err));
+}
+
+// Whether the answer t (tile coordinates, -1 for a miss) of the ray
+// polynomial c on [ta, tb] may be wrong within the rounding bound of its
+// control polygon: near and lost from tile_root; u, bv the ray's place in
+// the slot; wspan the slab's depth in w. First the cheap test (the
+// polygon's own coefficients, see tile_root); where the polygon changes
+// sign and the answer is a miss, or its part left of the root changes
+// sign, the pieces a root finder would discard are examined too — a
+// grazing pair of roots, or a root passed, hides there behind large
+// coefficients of both signs.
+bool ray_uncertain(int slot, REAL u, REAL bv[N], REAL c[N], REAL ta,
+                   REAL tb, REAL t, REAL near, bool lost, float wspan)
+{
+    if (lost)
+        return true;
+    // the bound is at most POLY_ERR: its sum only where that is in doubt
+    if (near < POLY_ERR && near < poly_err(slot, u, bv))
+        return true;
+    if (!has_sign_change(c))
+        return false; // one sign on the whole slab: near said it all
+    REAL cr[N];
+    bern_restrict(c, ta, tb, cr);
+    REAL hi = 1.0, wper = (tb - ta) * REAL(wspan); // w per unit of cr's t
+    if (t >= 0.0) {
+        REAL s = (t - ta) / (tb - ta);
+        // how far the root may lie from s with typical rounding; only a
+        // root near a double one (or a tangency taken for one) is in doubt
+        bool quad;
+        REAL sp = root_spread(cr, s, UNC_TYPICAL * POLY_ERR, quad);
+        if (quad && sp * wper > REAL(UNC_SPREAD)) {
+            sp = root_spread(cr, s, UNC_TYPICAL * poly_err(slot, u, bv), quad);
+            if (quad && sp * wper > REAL(UNC_SPREAD))
+                return true;
+        }
+        // a root taken where c only touches zero (an even multiplicity,
+        // or a tangency) does not change sign across its neighbourhood
+        REAL g = REAL(UNC_GAP) / wper;
+        if (bern_eval(cr, max(s - g, REAL(0.0))) *
+                bern_eval(cr, min(s + g, REAL(1.0))) > 0.0)
+            return true;
+        REAL cl[N] = cr;
+        bern_left(cl, s);
+        if (!sign_change_below(cl, DEG))
+            return false;
+        // [0, s - gap] must be free of roots; the gap is the root's own
+        // neighbourhood, where |c| is below the rounding anyway
+        hi = s - clamp(4.0 * sp, REAL(UNC_DW) / wper, REAL(UNC_GAP) / wper);
+        if (hi <= 0.0)
+            return false; // the root is within UNC_GAP of the start
+    }
+    // the pieces' restriction rounds once more: twice the typical rounding
+    REAL m = exclusion_near(cr, hi);
+    return m < 2.0 * UNC_TYPICAL * POLY_ERR &&
+           m < 2.0 * UNC_TYPICAL * poly_err(slot, u, bv);
+}
+
 // The Jacobian J of the tile's map at tile coordinates (u, v, t) of pixel
 // position pq, and dJ = dJ/dt (the map is trilinear: only the u and v
 // columns change along the ray).

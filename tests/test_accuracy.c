@@ -1,51 +1,95 @@
 /*
- * The GPU path against the certified renderer, through EGL and OSMesa: the
- * gallery surfaces with their own clip regions, default options, with
- * Bezier subdivision (the default) and with knot insertion. On the
- * pixels the certified renderer does not call ambiguous, hit/miss must
- * agree on 99.95% and |dw| <= 1e-4 hold on 99.95% of the common hits.
- * (make accuracy prints the same for the default clip sphere and a sphere
- * of radius 3, where today's GPU path falls short: docs/DESIGN.md.)
+ * The GPU path against the certified renderer, through EGL and OSMesa, at
+ * 256x256 with default options, with Bezier subdivision (the default) and
+ * with knot insertion (own clips only): a subset of the accuracy test of `make accuracy`
+ * (docs/DESIGN.md, "Right at every pixel"), a few gallery surfaces for
+ * each kind of clip region — their own, the default sphere of radius 2
+ * and a sphere of radius 3 — among them those where the default path once
+ * drew hits on a later sheet. On the pixels the certified renderer does
+ * not call ambiguous, hit/miss must agree on 99.95%, |dw| <= 1e-4 hold on
+ * 99.95% of the common hits, and (by default) no hit lie more than 1e-4
+ * behind the certified one nor a certified hit be missed.
  */
 #include "util.h"
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
-#define SIZE 128
+#define SIZE 256
 #define REQUIRE 0.9995
+#define TOL 1e-4
 
-static const char *const gallery[] = {
-    "sphere.surf",   "torus.surf",     "clebsch.surf",   "kummer.surf",
-    "barth6.surf",   "chmutov8.surf",  "barth10.surf",   "chmutov12.surf",
-    "chmutov16.surf", "chmutov20.surf"};
-#define NGALLERY ((int)(sizeof gallery / sizeof gallery[0]))
+enum { CLIP_OWN, CLIP_DEFAULT, CLIP_R3 };
+static const char *const clip_names[] = {"own", "default", "r3"};
+
+typedef struct scene_case {
+    const char *file;
+    int clip;
+} scene_case;
+
+static const scene_case cases[] = {
+    {"eistuete.surf", CLIP_OWN},      {"chmutov8.surf", CLIP_OWN},
+    {"barth6.surf", CLIP_OWN},        {"miau.surf", CLIP_DEFAULT},
+    {"crixxi.surf", CLIP_DEFAULT},    {"tuelle.surf", CLIP_DEFAULT},
+    {"daisy.surf", CLIP_R3},          {"seepferdchen.surf", CLIP_R3},
+    {"barth6.surf", CLIP_R3}};
+#define NCASES ((int)(sizeof cases / sizeof cases[0]))
 
 typedef struct certified {
     double w[SIZE * SIZE];
     uint8_t status[SIZE * SIZE];
-    int ambiguous;
 } certified;
 
-/* The certified frame of gallery item g, computed once for both back
- * ends. */
-static const certified *certified_frame(int g, const as_scene *s)
+/* Case k's scene, with its clip region. */
+static void load_case(int k, as_scene *s)
 {
-    static certified *cache[NGALLERY];
-    if (!cache[g]) {
-        cache[g] = malloc(sizeof *cache[g]);
-        assert_non_null(cache[g]);
-        as_exact_stats st;
-        TU_OK(as_exact_render(s, SIZE, SIZE, NULL, cache[g]->w, NULL, NULL,
-                              cache[g]->status, &st));
-        cache[g]->ambiguous = st.ambiguous;
-        assert_true(st.isolated > 1000);
+    tu_load_surface(s, cases[k].file);
+    if (cases[k].clip != CLIP_OWN) {
+        memset(&s->clip, 0, sizeof s->clip);
+        s->clip.kind = AS_CLIP_SPHERE;
+        s->clip.radius = cases[k].clip == CLIP_R3 ? 3 : 2;
     }
-    return cache[g];
 }
 
+/* The certified frame of case k, computed once for every run. */
+static certified *cache[NCASES];
+
+static const certified *certified_frame(int k, const as_scene *s)
+{
+    if (!cache[k]) {
+        cache[k] = malloc(sizeof *cache[k]);
+        assert_non_null(cache[k]);
+        as_exact_stats st;
+        TU_OK(as_exact_render(s, SIZE, SIZE, NULL, cache[k]->w, NULL, NULL,
+                              cache[k]->status, &st));
+        assert_true(st.isolated > 1000);
+    }
+    return cache[k];
+}
+
+static int free_cache(void **state)
+{
+    (void)state;
+    for (int k = 0; k < NCASES; k++)
+        free(cache[k]);
+    return 0;
+}
+
+/* The certified hits that depth misses. */
+static int lost_hits(const certified *c, const float *depth)
+{
+    int n = 0;
+    for (int i = 0; i < SIZE * SIZE; i++)
+        n += c->status[i] == AS_EXACT_HIT && depth[i] < 0;
+    return n;
+}
+
+/* Knot insertion is held to the shares on the scenes with their own clip
+ * regions (cases 0-2); the default Bezier subdivision to everything. */
 static void against_certified(as_backend b, as_root_method m)
 {
+    int ncases = m == AS_ROOT_KNOT ? 3 : NCASES;
     as_renderer_desc d = {.backend = b, .debug = 1};
     as_renderer *r = NULL;
     if (as_renderer_create(&d, &r) != AS_OK)
@@ -53,20 +97,24 @@ static void against_certified(as_backend b, as_root_method m)
     float *depth = malloc(SIZE * SIZE * sizeof *depth);
     assert_non_null(depth);
     int short_of = 0;
-    for (int g = 0; g < NGALLERY; g++) {
+    for (int k = 0; k < ncases; k++) {
         as_scene s;
-        tu_load_surface(&s, gallery[g]);
+        load_case(k, &s);
         as_render_opts o = {.method = m};
         as_render_stats st;
         TU_OK(as_renderer_draw(r, &s, SIZE, SIZE, &o, &st));
         TU_OK(as_renderer_read(r, NULL, depth));
-        const certified *c = certified_frame(g, &s);
+        const certified *c = certified_frame(k, &s);
         as_agreement a;
-        as_exact_compare(SIZE * SIZE, c->status, c->w, depth, 1e-4, &a);
-        int ok = a.hitmiss >= REQUIRE && a.depth >= REQUIRE;
-        printf("    %-15s %d ambiguous; hit/miss %.3f%%, |dw| <= 1e-4 on "
-               "%.3f%% of %d hits, %d behind%s\n", gallery[g], a.ambiguous,
-               100 * a.hitmiss, 100 * a.depth, a.common_hits, a.behind,
+        as_exact_compare(SIZE * SIZE, c->status, c->w, depth, TOL, &a);
+        int lost = lost_hits(c, depth);
+        int ok = a.hitmiss >= REQUIRE && a.depth >= REQUIRE &&
+                 (m == AS_ROOT_KNOT || (!a.behind && !lost));
+        printf("    %-17s %-7s %d ambiguous; hit/miss %.3f%%, |dw| <= 1e-4 "
+               "on %.3f%% of %d hits, %d behind, %d lost, %.2f%% re-traced"
+               "%s\n", cases[k].file, clip_names[cases[k].clip], a.ambiguous,
+               100 * a.hitmiss, 100 * a.depth, a.common_hits, a.behind, lost,
+               100.0 * st.uncertain_pixels / (SIZE * SIZE),
                ok ? "" : "  << short");
         short_of += !ok;
         as_scene_free(&s);
@@ -74,7 +122,8 @@ static void against_certified(as_backend b, as_root_method m)
     free(depth);
     as_renderer_destroy(r);
     if (short_of)
-        fail_msg("%d surfaces below %.2f%%", short_of, 100 * REQUIRE);
+        fail_msg("%d scenes short of %.2f%% or behind", short_of,
+                 100 * REQUIRE);
 }
 
 /* The comparison sees a frame that is wrong: the Barth decic in float32
@@ -83,24 +132,29 @@ static void test_sees_float_error(void **state)
 {
     (void)state;
     TU_NEEDS_GL();
+    enum { S = 128 };
     as_renderer_desc d = {.backend = AS_BACKEND_EGL_SURFACELESS};
     as_renderer *r = NULL;
     TU_OK(as_renderer_create(&d, &r));
     as_scene s;
-    tu_load_surface(&s, gallery[6]);
-    float *depth = malloc(SIZE * SIZE * sizeof *depth);
-    assert_non_null(depth);
+    tu_load_surface(&s, "barth10.surf");
+    float *depth = malloc(S * S * sizeof *depth);
+    double *w = malloc(S * S * sizeof *w);
+    uint8_t *status = malloc(S * S);
+    assert_true(depth && w && status);
     as_render_opts o = {.precision = AS_PRECISION_FLOAT, .slabs = 1};
     as_render_stats st;
-    TU_OK(as_renderer_draw(r, &s, SIZE, SIZE, &o, &st));
+    TU_OK(as_renderer_draw(r, &s, S, S, &o, &st));
     TU_OK(as_renderer_read(r, NULL, depth));
-    const certified *c = certified_frame(6, &s);
+    TU_OK(as_exact_render(&s, S, S, NULL, w, NULL, NULL, status, NULL));
     as_agreement a;
-    as_exact_compare(SIZE * SIZE, c->status, c->w, depth, 1e-4, &a);
-    printf("    %s in float, one slab: |dw| <= 1e-4 on %.3f%% of hits, %d "
-           "behind\n", gallery[6], 100 * a.depth, a.behind);
+    as_exact_compare(S * S, status, w, depth, TOL, &a);
+    printf("    barth10.surf in float, one slab: |dw| <= 1e-4 on %.3f%% of "
+           "hits, %d behind\n", 100 * a.depth, a.behind);
     assert_true(a.depth < REQUIRE);
     free(depth);
+    free(w);
+    free(status);
     as_scene_free(&s);
     as_renderer_destroy(r);
 }
@@ -142,5 +196,5 @@ int main(void)
         cmocka_unit_test(test_certified_knot_osmesa),
         cmocka_unit_test(test_sees_float_error),
     };
-    return tu_gl_exit(cmocka_run_group_tests(tests, NULL, NULL));
+    return tu_gl_exit(cmocka_run_group_tests(tests, NULL, free_cache));
 }
