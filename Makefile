@@ -6,6 +6,7 @@
 #   make bench           frame-time table, degree and pixel sweeps, plots (bench/out/)
 #   make bench-peers     equal-work whole-process times against surf and jsurf
 #   make accuracy        the full accuracy test against the certified renderer
+#   make accuracy-sweep  quick: the default path never behind --precision double
 #   make deps            install missing Debian packages only
 #   make fuzz            run each libFuzzer target for FUZZ_SECONDS (60) s
 #   make gallery         contact sheet of surfaces/ in build/gallery.png
@@ -66,7 +67,7 @@ TEST_SRCS  := $(wildcard tests/test_*.c)
 TESTS      := $(TEST_SRCS:tests/%.c=$(BUILD)/tests/%)
 TEST_UTIL  := $(BUILD)/tests/util.o
 
-.PHONY: all tests deps demo test check bench bench-peers accuracy golden clean \
+.PHONY: all tests deps demo test check bench bench-peers accuracy accuracy-sweep golden clean \
         fuzz fuzz-run gallery
 # The library and programs; the tests (which need cmocka) build under
 # `make test` / `make check`.
@@ -129,6 +130,12 @@ accuracy: deps
 	        --cache $(ACCURACY_CACHE) $(ACCURACY_FLAGS) \
 	        $(ACCURACY_SURFACES) || rc=1; \
 	done; exit $$rc
+
+# The quick sweep for hits behind the first sheet: the default path against
+# --precision double at 96x96 (tools/accuracy_sweep.sh).
+accuracy-sweep: deps
+	@$(MAKE) --no-print-directory all
+	@sh tools/accuracy_sweep.sh $(BUILD)
 
 # Rewrite the golden images in tests/golden/ from this machine's renders.
 golden: all $(BUILD)/tests/test_gl
