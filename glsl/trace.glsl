@@ -127,15 +127,16 @@ REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
     return ta + t * (tb - ta);
 }
 
-// Uncertain pixels (docs/DESIGN.md, "Uncertain pixels").
-// Depth a hit may be off by and still count as found (in w), and the
-// subdivision depth of the exclusion test below.
+// Uncertain pixels (docs/DESIGN.md, "Uncertain pixels"). In w: the
+// smallest and largest gap left before a root by the exclusion test, and
+// the spread of a root beyond which it is in doubt.
 #define UNC_DW 1.0e-5
-#define UNC_SPREAD 2.0e-5
 #define UNC_GAP 5.0e-5
+#define UNC_SPREAD 2.0e-5
 // Typical rounding as a share of the worst case POLY_ERR bounds (the
 // estimates below; the bound itself keeps the cheap test of tile_root).
 #define UNC_TYPICAL 0.125
+// The exclusion test's smallest piece (2^-UNC_DEPTH) and its pieces at most.
 #define UNC_DEPTH 16
 #define UNC_STEPS 96
 
