@@ -4,6 +4,7 @@
 #include <assert.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <string.h>
 
 double as_bern_eval(int d, const double *c, double t)
@@ -138,32 +139,40 @@ double as_mat_norm_inf(int n, const double *a)
 /* ---- the per-degree cache ---- */
 
 static as_colloc colloc_table[AS_MAX_DEGREE + 1];
-static pthread_once_t colloc_once = PTHREAD_ONCE_INIT;
+/* Each degree's table is built on first use (all 32 at once cost more
+ * than a small frame's whole set-up); the lock guards the build and its
+ * scratch, the flag lets later calls skip the lock. */
+static pthread_mutex_t colloc_lock = PTHREAD_MUTEX_INITIALIZER;
+static atomic_int colloc_ready[AS_MAX_DEGREE + 1];
 
-static void colloc_build(void)
+static void colloc_build(int d)
 {
     enum { N = AS_MAX_DEGREE + 1 };
     static double omega[N * N];
     static long double work[2 * N * N];
-    for (int d = 1; d <= AS_MAX_DEGREE; d++) {
-        as_colloc *c = &colloc_table[d];
-        int n = d + 1;
-        c->degree = d;
-        as_cheb_points(d, c->t);
-        as_colloc_matrix(d, c->t, omega);
-        /* Chebyshev collocation matrices are nonsingular for every
-         * degree. */
-        as_status st = as_mat_inverse(n, omega, work, c->inv);
-        assert(st == AS_OK);
-        (void)st;
-        c->cond = as_mat_norm_inf(n, omega) * as_mat_norm_inf(n, c->inv);
-    }
+    as_colloc *c = &colloc_table[d];
+    int n = d + 1;
+    c->degree = d;
+    as_cheb_points(d, c->t);
+    as_colloc_matrix(d, c->t, omega);
+    /* Chebyshev collocation matrices are nonsingular for every degree. */
+    as_status st = as_mat_inverse(n, omega, work, c->inv);
+    assert(st == AS_OK);
+    (void)st;
+    c->cond = as_mat_norm_inf(n, omega) * as_mat_norm_inf(n, c->inv);
 }
 
 const as_colloc *as_colloc_get(int d)
 {
     if (d < 1 || d > AS_MAX_DEGREE)
         return NULL;
-    pthread_once(&colloc_once, colloc_build);
+    if (!atomic_load_explicit(&colloc_ready[d], memory_order_acquire)) {
+        pthread_mutex_lock(&colloc_lock);
+        if (!atomic_load_explicit(&colloc_ready[d], memory_order_relaxed)) {
+            colloc_build(d);
+            atomic_store_explicit(&colloc_ready[d], 1, memory_order_release);
+        }
+        pthread_mutex_unlock(&colloc_lock);
+    }
     return &colloc_table[d];
 }

@@ -159,6 +159,9 @@ void as__tile_map(const as_frustum *fr, const as_tile *t, as_trilinear *L);
  * measurements in docs/DESIGN.md). */
 int as__tiles_for_degree(int d);
 int as__slabs_for_degree(int d);
+/* Octree levels by degree (at most AS_OCTREE_LEVELS): below degree 9 the
+ * finer levels cost more set-up than they save (docs/DESIGN.md). */
+int as__octree_levels_for_degree(int d);
 
 /* ---- object-space bounds (octree.c) ---- */
 
@@ -212,6 +215,14 @@ void as__slab_map(const as_frustum *fr, const as_tile *t, double wa,
                   double wb, as_trilinear *L);
 as_status as__slab_vff(const as_equation *eq, const as_trilinear *L,
                        double *work, double *g, as_slab_est *e);
+/* The front (back = 0) or back half in w of a slab's scaled form g with
+ * estimate e, by de Casteljau subdivision in double (out may be g for
+ * the front half only after the back half is taken), scaled again to
+ * max |g| = 1. Its error estimate is e's, carried over: the restriction
+ * of the interpolant misses f by no more on the half, plus the
+ * subdivision's rounding, both relative to the half's own size. */
+void as__slab_half(int d, const double *g, const as_slab_est *e, int back,
+                   double *out, as_slab_est *eo);
 /* Uncertain pixels traced again in double from f (retrace.c): the first
  * hit of pixel (px, py)'s ray inside the clip region and the intervals
  * wa[k]..wb[k] (global w, front to back), or -1; on a hit the unit normal.
@@ -407,11 +418,12 @@ typedef struct as_plan {
     int oct_built;
     uint64_t *occ;
     /* scratch and capacities: slab coefficients staged before the
-     * layout, slab ranges and liveness per tile */
-    double *vff_work, *gtmp, *stage, *slabw;
+     * layout, slab ranges and liveness per tile, halves of split slabs
+     * waiting their turn */
+    double *vff_work, *gtmp, *stage, *slabw, *halves;
     size_t nstage;
     size_t tiles_cap, tile_slot_cap, slots_cap, g_cap, h_cap, vff_work_cap,
-        gtmp_cap, occ_cap, stage_cap, slabw_cap, gmag_cap;
+        gtmp_cap, occ_cap, stage_cap, slabw_cap, gmag_cap, halves_cap;
 } as_plan;
 
 void as__plan_init(as_plan *p);

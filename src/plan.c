@@ -30,6 +30,7 @@ void as__plan_free(as_plan *p)
     free(p->h);
     free(p->vff_work);
     free(p->gtmp);
+    free(p->halves);
     free(p->occ);
     free(p->stage);
     free(p->gmag);
@@ -113,7 +114,8 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;
-        as_status st = as__octree_build(eq, clip, AS_OCTREE_LEVELS, &p->oct);
+        as_status st = as__octree_build(
+            eq, clip, as__octree_levels_for_degree(eq->poly.deg), &p->oct);
         if (st != AS_OK)
             return st;
         p->oct_built = 1;
@@ -195,10 +197,54 @@ static void store_slab(int d, const double *g, double *dst)
             dst[(size_t)ij * rl + k] = k < n ? g[(size_t)ij * n + k] : 0;
 }
 
+/* A half that subdivision gives is used as it is while its carried-over
+ * error estimate stays this far below the split rule's: the interpolated
+ * one would not decide otherwise. */
+#define HALF_ERR_MAX(d) (0.01 * AS_FLOAT_POLY_ERR(d))
+
+/* Slab k's form into p->gtmp with its estimate: with pop, the back half
+ * that a split left on top of the stack (slab k's), else interpolated
+ * from f. */
+static as_status slab_form(as_plan *p, const as_equation *eq,
+                           const as_frustum *fr, const as_tile *t,
+                           double wa, double wb, int pop, int *npend,
+                           as_slab_est *pend, as_slab_est *e)
+{
+    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    if (pop && *npend > 0) {
+        *e = pend[--*npend];
+        if (e->err <= HALF_ERR_MAX(p->deg)) {
+            memcpy(p->gtmp, p->halves + *npend * n3, n3 * sizeof *p->gtmp);
+            return AS_OK;
+        }
+    }
+    as_trilinear L;
+    as__slab_map(fr, t, wa, wb, &L);
+    return as__slab_vff(eq, &L, p->vff_work, p->gtmp, e);
+}
+
+/* Halve slab k (its form in p->gtmp, estimate *e): the back half goes
+ * on the stack, the front half and its estimate replace slab k's.
+ * Returns whether the front half may be used as it is (else it is
+ * interpolated from f). */
+static int halve(as_plan *p, as_slab_est *e, int *npend, as_slab_est *pend)
+{
+    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    as_slab_est ef;
+    as__slab_half(p->deg, p->gtmp, e, 1, p->halves + *npend * n3,
+                  &pend[*npend]);
+    ++*npend;
+    as__slab_half(p->deg, p->gtmp, e, 0, p->gtmp, &ef);
+    *e = ef;
+    return ef.err <= HALF_ERR_MAX(p->deg);
+}
+
 /* One tile's slabs, front to back: the octree's bins in p->slabs shares,
- * each halved while split_again says so and room is left. Each live slab's coefficients go to the staging
- * buffer at *nstage; ranges and liveness to wa, wb, live. Returns the
- * count. */
+ * each halved while split_again says so and room is left. A half comes
+ * from its slab by subdivision in double where that keeps the error
+ * estimate small (docs/DESIGN.md, "Per-slab precision"), else from f.
+ * Each live slab's coefficients go to the staging buffer at *nstage;
+ * ranges and liveness to wa, wb, live. Returns the count. */
 static int tile_slabs(as_plan *p, const as_equation *eq,
                       const as_frustum *fr, size_t ti, double *wa,
                       double *wb, int *live, as_status *st)
@@ -208,13 +254,18 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
     /* splitting may double the slabs asked for, or reach 8 */
     int most = AS_MIN(AS_PLAN_MAX_SLABS, AS_MAX(2 * p->slabs, 8));
     size_t per = (size_t)(d + 1) * (d + 1) * as__plan_row_len(d);
+    as_slab_est pend[AS_PLAN_MAX_SLABS], e;
+    /* have: p->gtmp holds slab k's form; pop: slab k is on the stack if
+     * a split left one there */
+    int npend = 0, have = 0, pop = 1;
     *st = AS_OK;
     for (int k = 0; k < ns;) {
-        as_trilinear L;
-        as_slab_est e;
-        as__slab_map(fr, t, wa[k], wb[k], &L);
-        if ((*st = as__slab_vff(eq, &L, p->vff_work, p->gtmp, &e)) != AS_OK)
+        if (!have &&
+            (*st = slab_form(p, eq, fr, t, wa[k], wb[k], pop, &npend, pend,
+                             &e)) != AS_OK)
             return 0;
+        have = 0;
+        pop = 1;
         if (ns < most && wb[k] - wa[k] > 1e-6 &&
             split_again(d, p->gtmp, &e)) {
             memmove(wa + k + 1, wa + k, (size_t)(ns - k) * sizeof *wa);
@@ -222,7 +273,9 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
             wb[k] = wa[k + 1] = 0.5 * (wa[k] + wb[k]);
             ns++;
             p->stats.slabs_split++;
-            continue; /* the front half first */
+            have = halve(p, &e, &npend, pend);
+            pop = have; /* a front half to interpolate is not stacked */
+            continue;   /* the front half first */
         }
         p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, e.gmax);
         live[k] = e.live;
@@ -322,6 +375,8 @@ static as_status compute_tiles(as_plan *p, const as_equation *eq,
     if (!as__grow((void **)&p->vff_work, &p->vff_work_cap,
                   as_vff_work_size(eq) * sizeof(double)) ||
         !as__grow((void **)&p->gtmp, &p->gtmp_cap, n3 * sizeof(double)) ||
+        !as__grow((void **)&p->halves, &p->halves_cap,
+                  AS_PLAN_MAX_SLABS * n3 * sizeof(double)) ||
         !as__grow((void **)&p->slabw, &p->slabw_cap,
                   ntiles * AS_PLAN_MAX_SLABS * 3 * sizeof(double)))
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles of "
@@ -492,4 +547,20 @@ int as__slabs_for_degree(int d)
     if (d <= 16)
         return 2;
     return 4;
+}
+
+/* The octree's levels: at low degree float is right over the whole clip
+ * region, so the octree only narrows the depth ranges, and with one slab
+ * a tile the ray pass costs the same whatever the range; a few levels
+ * still drop tiles that see no surface. From degree 9 the full depth,
+ * which float needs (docs/DESIGN.md, "Object-space bounds"). */
+int as__octree_levels_for_degree(int d)
+{
+    if (d <= 2)
+        return 2;
+    if (d <= 4)
+        return 3;
+    if (d <= 8)
+        return 4;
+    return AS_OCTREE_LEVELS;
 }

@@ -8,6 +8,7 @@
  */
 #include "internal.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -72,6 +73,30 @@ static double zero_scale(int d, const double *g)
     return isfinite(zs) ? zs : rowmin;
 }
 
+/* e's zero scale and liveness from the scaled coefficients g and e->err. */
+static void classify(int d, const double *g, as_slab_est *e)
+{
+    size_t n3 = (size_t)(d + 1) * (d + 1) * (d + 1);
+    e->zscale = zero_scale(d, g);
+    /* g is a convex combination of its coefficients: all of one sign
+     * beyond the interpolation's error, and the slab holds no root. */
+    double margin = fmax(1e-9, 2 * e->err);
+    int pos = 0, neg = 0;
+    for (size_t k = 0; k < n3; k++) {
+        pos |= g[k] > -margin;
+        neg |= g[k] < margin;
+    }
+    e->live = pos && neg;
+}
+
+static double max_abs(size_t n, const double *g)
+{
+    double m = 0;
+    for (size_t k = 0; k < n; k++)
+        m = fmax(m, fabs(g[k]));
+    return m;
+}
+
 as_status as__slab_vff(const as_equation *eq, const as_trilinear *L,
                        double *work, double *g, as_slab_est *e)
 {
@@ -80,9 +105,7 @@ as_status as__slab_vff(const as_equation *eq, const as_trilinear *L,
     as_status st = as_vff_compute(eq, L, work, g);
     if (st != AS_OK)
         return st;
-    double m = 0;
-    for (size_t k = 0; k < n3; k++)
-        m = fmax(m, fabs(g[k]));
+    double m = max_abs(n3, g);
     memset(e, 0, sizeof *e);
     e->gmax = m;
     if (!(m > 0) || !isfinite(m)) {
@@ -94,15 +117,30 @@ as_status as__slab_vff(const as_equation *eq, const as_trilinear *L,
     for (size_t k = 0; k < n3; k++)
         g[k] *= s;
     e->err = check_error(eq, L, g, s, work);
-    e->zscale = zero_scale(d, g);
-    /* g is a convex combination of its coefficients: all of one sign
-     * beyond the interpolation's error, and the slab holds no root. */
-    double margin = fmax(1e-9, 2 * e->err);
-    int pos = 0, neg = 0;
-    for (size_t k = 0; k < n3; k++) {
-        pos |= g[k] > -margin;
-        neg |= g[k] < margin;
-    }
-    e->live = pos && neg;
+    classify(d, g, e);
     return AS_OK;
+}
+
+void as__slab_half(int d, const double *g, const as_slab_est *e, int back,
+                   double *out, as_slab_est *eo)
+{
+    int n = d + 1;
+    size_t n3 = (size_t)n * n * n;
+    for (int ij = 0; ij < n * n; ij++) {
+        double l[AS_MAX_DEGREE + 1], r[AS_MAX_DEGREE + 1];
+        as_bern_subdivide(d, g + (size_t)ij * n, 0.5, l, r);
+        memcpy(out + (size_t)ij * n, back ? r : l, (size_t)n * sizeof *l);
+    }
+    /* the restriction's error is at most the whole slab's; halving adds
+     * d roundings of an average, each within eps of max |g| = 1 */
+    double m = max_abs(n3, out);
+    *eo = (as_slab_est){.gmax = e->gmax * m, .zscale = 1};
+    if (!(m > 0)) {
+        eo->err = e->err;
+        return;
+    }
+    for (size_t k = 0; k < n3; k++)
+        out[k] /= m;
+    eo->err = (e->err + (d + 1) * DBL_EPSILON) / m;
+    classify(d, out, eo);
 }

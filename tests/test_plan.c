@@ -299,6 +299,76 @@ static void test_precision_and_splitting(void **state)
     as_scene_free(&s);
 }
 
+/* A split slab's halves by subdivision in double (what the plan uses
+ * while the carried-over error estimate is small) against the halves
+ * interpolated from f directly: the same polynomial on a grid of 512
+ * points (the coefficients themselves may differ far more: at degree 16
+ * the Bernstein coefficients are ill-conditioned in the values) and size,
+ * and a half found empty has one sign of f, for every active tile of the
+ * Chmutov surface of degree 16 in the default sphere (where the plan
+ * splits). */
+static void test_split_halves(void **state)
+{
+    (void)state;
+    as_scene s;
+    load_default_clip(&s);
+    as_frustum fr;
+    as_plan p;
+    as_plan_opts o = {.precision = AS_PRECISION_DOUBLE, .slabs = 1};
+    plan_scene(&s, W, H, &o, &fr, &p);
+    int d = p.deg, n = d + 1, checked = 0, dead = 0;
+    size_t n3 = (size_t)n * n * n;
+    double *work = malloc(as_vff_work_size(s.eq) * sizeof *work);
+    double *g = malloc(4 * n3 * sizeof *g), *h = g + n3, *ih = h + n3,
+           *g2 = ih + n3;
+    assert_non_null(work);
+    assert_non_null(g);
+    for (int ti = 0; ti < p.tx * p.ty; ti++) {
+        const as_tile *t = &p.tiles[ti];
+        if (!t->active)
+            continue;
+        as_trilinear L;
+        as_slab_est e, eh, ei;
+        as__slab_map(&fr, t, t->w0, t->w1, &L);
+        TU_OK(as__slab_vff(s.eq, &L, work, g, &e));
+        for (int back = 0; back < 2; back++) {
+            double mid = 0.5 * (t->w0 + t->w1);
+            memcpy(g2, g, n3 * sizeof *g);
+            as__slab_half(d, g2, &e, back, back ? h : g2, &eh);
+            as__slab_map(&fr, t, back ? mid : t->w0, back ? t->w1 : mid, &L);
+            TU_OK(as__slab_vff(s.eq, &L, work, ih, &ei));
+            const double *sub = back ? h : g2;
+            double diff = 0;
+            int sign_kept = 1; /* of a dead half: f's sign on the grid */
+            for (int r = 0; r < 64; r++) {
+                double u = (r % 8 + 0.37) / 8, v = (r / 8 + 0.71) / 8;
+                double c1[AS_MAX_DEGREE + 1], c2[AS_MAX_DEGREE + 1];
+                as_vff_ray(d, sub, u, v, c1);
+                as_vff_ray(d, ih, u, v, c2);
+                for (int k = 0; k < 8; k++) {
+                    double w = (k + 0.5 * (r & 1) + 0.2) / 8.5;
+                    double fw = as_bern_eval(d, c2, w);
+                    diff = fmax(diff, fabs(as_bern_eval(d, c1, w) - fw));
+                    sign_kept &= (fw > 0) == (sub[0] > 0);
+                }
+            }
+            assert_true(diff < 1e-9);
+            TU_CLOSE(eh.gmax, ei.gmax, 1e-9, ei.gmax);
+            assert_true(eh.live || sign_kept);
+            dead += !eh.live;
+            assert_true(eh.err >= e.err); /* never claims more digits */
+            assert_true(eh.err < 0.01 * AS_FLOAT_POLY_ERR(d));
+            checked++;
+        }
+    }
+    printf("    %d halves checked, %d without the surface\n", checked, dead);
+    assert_true(checked >= 8);
+    free(g);
+    free(work);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
 /* Every pixel traced again in double from f (what the uncertain ones
  * get) agrees with the direct reference renderer, here the Chmutov
  * surface of degree 16 in the default clip sphere. */
@@ -379,6 +449,7 @@ int main(void)
         cmocka_unit_test(test_float_conversion),
         cmocka_unit_test(test_column_tables),
         cmocka_unit_test(test_precision_and_splitting),
+        cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
         cmocka_unit_test(test_constant_and_zero),
     };
