@@ -159,7 +159,7 @@ void as__tile_map(const as_frustum *fr, const as_tile *t, as_trilinear *L);
  * measurements in docs/DESIGN.md). */
 int as__tiles_for_degree(int d);
 int as__slabs_for_degree(int d);
-/* Octree levels by degree (at most AS_OCTREE_LEVELS): below degree 9 the
+/* Octree levels by degree (at most AS_OCTREE_LEVELS): below degree 7 the
  * finer levels cost more set-up than they save (docs/DESIGN.md). */
 int as__octree_levels_for_degree(int d);
 

@@ -146,45 +146,66 @@ static double ray_magnitude(int d, const double *g, double u, double v)
     return m;
 }
 
-/* Fraction of a 4x4 grid of the slab's rays (over its whole w range) whose
- * answer in float would be uncertain: the test of glsl/trace.glsl's
- * tile_root, with its bound AS_FLOAT_POLY_ERR scaled by the ray's
- * coefficient size. g: dense (d+1)^3. */
-static double uncertain_fraction(int d, const double *g)
+/* The rays of a 4x4 grid of the slab's (over its whole w range) whose
+ * answer in float would be uncertain, as a mask: the test of
+ * glsl/trace.glsl's tile_root, with its bound AS_FLOAT_POLY_ERR scaled by
+ * the ray's coefficient size. Rays in `skip` (found to hit in a slab in
+ * front) are not traced: the ray pass stops at their hit. *hits gets the
+ * rays that hit in this slab. g: dense (d+1)^3. */
+static unsigned uncertain_rays(int d, const double *g, unsigned skip,
+                               unsigned *hits)
 {
     as_root_opts ro = {.tol = 1e-10};
-    int bad = 0;
+    unsigned bad = 0;
+    *hits = 0;
     for (int r = 0; r < 16; r++) {
         double c[AS_MAX_DEGREE + 1], l[AS_MAX_DEGREE + 1],
             rr[AS_MAX_DEGREE + 1], x, m = INFINITY;
         double u = ((r & 3) + 0.5) / 4, v = ((r >> 2) + 0.5) / 4;
+        if (skip >> r & 1)
+            continue;
         as_vff_ray(d, g, u, v, c);
         int kmax = d + 1;
         if (as_root_first(d, c, &ro, &x, NULL) != AS_ROOT_NONE) {
             as_bern_subdivide(d, c, x, l, rr);
             memcpy(c, l, sizeof l);
             kmax = d; /* the polygon left of the root, less the root */
+            *hits |= 1u << r;
         }
         for (int k = 0; k < kmax; k++)
             m = fmin(m, fabs(c[k]));
-        bad += m < AS_FLOAT_POLY_ERR(d) &&
-               m < AS_FLOAT_POLY_ERR(d) * ray_magnitude(d, g, u, v);
+        if (m < AS_FLOAT_POLY_ERR(d) &&
+            m < AS_FLOAT_POLY_ERR(d) * ray_magnitude(d, g, u, v))
+            bad |= 1u << r;
     }
-    return bad / 16.0;
+    return bad;
+}
+
+static int popcount16(unsigned m)
+{
+    int n = 0;
+    for (; m; m &= m - 1)
+        n++;
+    return n;
 }
 
 /* Whether a slab is split again: its interpolant misses f by more than a
  * tenth of float's rounding bound, or (from degree 10, where float loses
  * digits to the range of f along the rays) float would leave more than
- * two of its sample rays in doubt. Below degree 10 the rays in doubt are
- * mostly grazing ones, which no split helps, and the pixel re-trace is
- * cheaper than more slabs (docs/DESIGN.md). */
-static int split_again(int d, const double *g, const as_slab_est *e)
+ * two of its sample rays in doubt, not counting those that hit in a slab
+ * in front (`resolved`: the ray pass never reaches this slab for them).
+ * Below degree 10 the rays in doubt are mostly grazing ones, which no
+ * split helps, and the pixel re-trace is cheaper than more slabs
+ * (docs/DESIGN.md). *hits: the sample rays that hit here (0 where not
+ * traced). */
+static int split_again(int d, const double *g, const as_slab_est *e,
+                       unsigned resolved, unsigned *hits)
 {
+    *hits = 0;
     if (!e->live)
         return 0;
     return e->err > 0.1 * AS_FLOAT_POLY_ERR(d) ||
-           (d >= 10 && uncertain_fraction(d, g) > 2.5 / 16);
+           (d >= 10 && popcount16(uncertain_rays(d, g, resolved, hits)) > 2);
 }
 
 /* Store a slab's scaled coefficients (dense) in rows of the plan's row
@@ -258,6 +279,7 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
     /* have: p->gtmp holds slab k's form; pop: slab k is on the stack if
      * a split left one there */
     int npend = 0, have = 0, pop = 1;
+    unsigned resolved = 0, hits; /* sample rays that hit in front */
     *st = AS_OK;
     for (int k = 0; k < ns;) {
         if (!have &&
@@ -266,8 +288,9 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
             return 0;
         have = 0;
         pop = 1;
+        hits = 0;
         if (ns < most && wb[k] - wa[k] > 1e-6 &&
-            split_again(d, p->gtmp, &e)) {
+            split_again(d, p->gtmp, &e, resolved, &hits)) {
             memmove(wa + k + 1, wa + k, (size_t)(ns - k) * sizeof *wa);
             memmove(wb + k + 1, wb + k, (size_t)(ns - k) * sizeof *wb);
             wb[k] = wa[k + 1] = 0.5 * (wa[k] + wb[k]);
@@ -278,6 +301,7 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
             continue;   /* the front half first */
         }
         p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, e.gmax);
+        resolved |= hits;
         live[k] = e.live;
         if (e.live) {
             if (!as__grow((void **)&p->stage, &p->stage_cap,
@@ -552,15 +576,17 @@ int as__slabs_for_degree(int d)
 /* The octree's levels: at low degree float is right over the whole clip
  * region, so the octree only narrows the depth ranges, and with one slab
  * a tile the ray pass costs the same whatever the range; a few levels
- * still drop tiles that see no surface. From degree 9 the full depth,
- * which float needs (docs/DESIGN.md, "Object-space bounds"). */
+ * still drop tiles that see no surface. From degree 7 the full depth:
+ * with 4 levels the Chmutov surface of degree 8 in the default sphere
+ * had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
+ * "Object-space bounds"). */
 int as__octree_levels_for_degree(int d)
 {
     if (d <= 2)
         return 2;
     if (d <= 4)
         return 3;
-    if (d <= 8)
+    if (d <= 6)
         return 4;
     return AS_OCTREE_LEVELS;
 }
