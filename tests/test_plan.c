@@ -275,15 +275,22 @@ static void load_default_clip(as_scene *s)
  * with the uncertain pixels traced again); where float would leave rays
  * in doubt (the Chmutov surface of degree 16 in the default sphere, asked
  * for one slab) slabs are split again. */
+/* That surface planned with one slab asked for. */
+static void plan_default_clip(as_scene *s, as_precision prec, as_frustum *fr,
+                              as_plan *p)
+{
+    load_default_clip(s);
+    as_plan_opts o = {.precision = prec, .slabs = 1};
+    plan_scene(s, W, H, &o, fr, p);
+}
+
 static void test_precision_and_splitting(void **state)
 {
     (void)state;
     as_scene s;
-    load_default_clip(&s);
     as_frustum fr;
     as_plan p;
-    as_plan_opts o = {.precision = AS_PRECISION_AUTO, .slabs = 1};
-    plan_scene(&s, W, H, &o, &fr, &p);
+    plan_default_clip(&s, AS_PRECISION_AUTO, &fr, &p);
     printf("    one slab asked: %d split, %d slots per tile\n",
            p.stats.slabs_split, p.slabs);
     assert_true(p.stats.slabs_split > 0);
@@ -291,7 +298,7 @@ static void test_precision_and_splitting(void **state)
     assert_int_equal(p.precision, AS_PRECISION_FLOAT);
     assert_int_equal(p.real, 4);
     as__plan_free(&p);
-    o.precision = AS_PRECISION_DOUBLE;
+    as_plan_opts o = {.precision = AS_PRECISION_DOUBLE, .slabs = 1};
     plan_scene(&s, W, H, &o, &fr, &p);
     assert_int_equal(p.precision, AS_PRECISION_DOUBLE);
     assert_int_equal(p.real, 8);
@@ -311,11 +318,9 @@ static void test_split_halves(void **state)
 {
     (void)state;
     as_scene s;
-    load_default_clip(&s);
     as_frustum fr;
     as_plan p;
-    as_plan_opts o = {.precision = AS_PRECISION_DOUBLE, .slabs = 1};
-    plan_scene(&s, W, H, &o, &fr, &p);
+    plan_default_clip(&s, AS_PRECISION_DOUBLE, &fr, &p);
     int d = p.deg, n = d + 1, checked = 0, dead = 0;
     size_t n3 = (size_t)n * n * n;
     double *work = malloc(as_vff_work_size(s.eq) * sizeof *work);
