@@ -42,21 +42,33 @@ static void shift_line(double *a, int len, ptrdiff_t st, double x0, double h,
         a[m * st] *= s;
 }
 
-/* Monomial -> Bernstein coefficients of degree d for a line of stride st
- * whose monomials above `len - 1` are zero:
- * b_i = sum_{k <= min(i, len-1)} C(i,k)/C(d,k) a_k. tmp holds d + 1. */
-static void bernstein_line(double *a, int len, ptrdiff_t st, int d,
-                           double *tmp)
+/* w[i (d+1) + k] = C(i,k)/C(d,k) for k <= i <= d, built up by the ratio
+ * of successive terms: the weights of the monomial -> Bernstein change. */
+static void bernstein_weights(int d, double *w)
 {
     for (int i = 0; i <= d; i++) {
-        /* C(i,k)/C(d,k), built up by the ratio of successive terms */
-        double r = 1, s = 0;
-        int kmax = AS_MIN(i, len - 1);
-        for (int k = 0; k <= kmax; k++) {
-            s += r * a[k * st];
-            if (k < kmax)
+        double r = 1;
+        for (int k = 0; k <= i; k++) {
+            w[i * (d + 1) + k] = r;
+            if (k < i)
                 r *= (double)(i - k) / (d - k);
         }
+    }
+}
+
+/* Monomial -> Bernstein coefficients of degree d for a line of stride st
+ * whose monomials above `len - 1` are zero:
+ * b_i = sum_{k <= min(i, len-1)} C(i,k)/C(d,k) a_k, with the weights w of
+ * bernstein_weights. tmp holds d + 1. */
+static void bernstein_line(double *a, int len, ptrdiff_t st, int d,
+                           const double *w, double *tmp)
+{
+    for (int i = 0; i <= d; i++) {
+        const double *wi = w + i * (d + 1);
+        double s = 0;
+        int kmax = AS_MIN(i, len - 1);
+        for (int k = 0; k <= kmax; k++)
+            s += wi[k] * a[k * st];
         tmp[i] = s;
     }
     for (int i = 0; i <= d; i++)
@@ -90,7 +102,8 @@ double as__cell_bernstein(const as_poly *p, const double lo[3],
 {
     int d = p->deg, n = d + 1;
     size_t n3 = (size_t)n * n * n;
-    double *mag = work, *tmp = work + n3;
+    double *mag = work, *tmp = work + n3, *w = tmp + n; /* n + n^2 <= n3 */
+    bernstein_weights(d, w);
     cell_monomials(p, lo, hi, 1, mag);
     double m = 0;
     for (size_t i = 0; i < n3; i++)
@@ -101,13 +114,14 @@ double as__cell_bernstein(const as_poly *p, const double lo[3],
     for (int j = 0; j <= d; j++)
         for (int k = 0; j + k <= d; k++)
             bernstein_line(out + j * n + k, d - j - k + 1, (ptrdiff_t)n * n,
-                           d, tmp);
+                           d, w, tmp);
     for (int i = 0; i <= d; i++)
         for (int k = 0; k <= d; k++)
-            bernstein_line(out + (size_t)i * n * n + k, d - k + 1, n, d, tmp);
+            bernstein_line(out + (size_t)i * n * n + k, d - k + 1, n, d, w,
+                           tmp);
     for (int i = 0; i <= d; i++)
         for (int j = 0; j <= d; j++)
-            bernstein_line(out + ((size_t)i * n + j) * n, n, 1, d, tmp);
+            bernstein_line(out + ((size_t)i * n + j) * n, n, 1, d, w, tmp);
     /* Each Bernstein coefficient is a combination of the shifted
      * monomials with weights in [0, 1]: its rounding, and that of the
      * shift, stay below a few (3d + 3) ulps of the sum of their
