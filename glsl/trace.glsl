@@ -136,6 +136,8 @@ REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
 // Typical rounding as a share of the worst case POLY_ERR bounds (the
 // estimates below; the bound itself keeps the cheap test of tile_root).
 #define UNC_TYPICAL 0.125
+// The rounding the spread of a root is taken for: half the bound.
+#define UNC_SPREAD_SHARE 0.5
 // The exclusion test's smallest piece (2^-UNC_DEPTH) and its pieces at most.
 #define UNC_DEPTH 16
 #define UNC_STEPS 96
@@ -225,12 +227,13 @@ bool ray_uncertain(int slot, REAL u, REAL bv[N], REAL c[N], REAL ta,
     REAL hi = 1.0, wper = (tb - ta) * REAL(wspan); // w per unit of cr's t
     if (t >= 0.0) {
         REAL s = (t - ta) / (tb - ta);
-        // how far the root may lie from s with typical rounding; only a
-        // root near a double one (or a tangency taken for one) is in doubt
+        // how far the root may lie from s; only a root near a double one
+        // (or a tangency taken for one) is in doubt
         bool quad;
-        REAL sp = root_spread(cr, s, UNC_TYPICAL * POLY_ERR, quad);
+        REAL sp = root_spread(cr, s, UNC_SPREAD_SHARE * POLY_ERR, quad);
         if (quad && sp * wper > REAL(UNC_SPREAD)) {
-            sp = root_spread(cr, s, UNC_TYPICAL * poly_err(slot, u, bv), quad);
+            sp = root_spread(cr, s, UNC_SPREAD_SHARE * poly_err(slot, u, bv),
+                             quad);
             if (quad && sp * wper > REAL(UNC_SPREAD))
                 return true;
         }
