@@ -3,7 +3,12 @@
 //   H[col][j][k] = sum_i g_ijk B_i(u_col),  HU[col][j][k] = sum_i g_ijk B_i'(u_col),
 // so that a pixel needs (DEG+1)^2 products instead of (DEG+1)^3. One
 // invocation computes four k at once: H4[((slot*TW + col)*N + j)*NQ + k/4].
+// The first of each row's NQ invocations also sums the row's coefficient
+// sizes, hmag[(slot*TW + col)*N + j] = sum_i B_i(u_col) m_ij, so that the
+// ray pass's rounding bound costs N loads instead of N^2 (docs/DESIGN.md).
 layout(local_size_x = 64) in;
+// Nonzero: only the size tables (the column tables came from the CPU).
+layout(location = 0) uniform int sizes_only;
 
 void main()
 {
@@ -21,6 +26,15 @@ void main()
     REAL u = REAL((float(col) + 0.5) / (s.ext.y - s.ext.x));
     REAL b[N], db[N];
     bern_basis(u, b, db);
+    uint j = jq / uint(NQ);
+    if (jq == j * uint(NQ)) {
+        float m = 0.0;
+        for (int i = 0; i < N; i++)
+            m += float(b[i]) * gmag[(slot * uint(N) + uint(i)) * uint(N) + j];
+        hmag[(slot * uint(dims.z) + col) * uint(N) + j] = m;
+    }
+    if (sizes_only != 0)
+        return;
     VEC4 h = VEC4(0.0), hu = VEC4(0.0);
     uint base = slot * uint(N) * per_col + jq;
     for (int i = 0; i < N; i++) {

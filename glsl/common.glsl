@@ -68,6 +68,11 @@ layout(std430, binding = AS_BIND_TILESLOT) readonly buffer TileSlot { int tile_s
 #endif
 layout(std430, binding = AS_BIND_H) H_ACCESS buffer Hbuf { VEC4 H4[]; };
 layout(std430, binding = AS_BIND_HU) H_ACCESS buffer HUbuf { VEC4 HU4[]; };
+// The sizes that scale a ray's rounding bound: per slot m_ij = max_k |g_ijk|,
+// gmag[(slot*N + i)*N + j] (from the plan), and their column tables of
+// pass 1, hmag[(slot*TW + col)*N + j] = sum_i B_i(u_col) m_ij.
+layout(std430, binding = AS_BIND_GMAG) readonly buffer Gmag { float gmag[]; };
+layout(std430, binding = AS_BIND_HMAG) H_ACCESS buffer Hmag { float hmag[]; };
 
 // Near and far points of the image ray through pixel position pq.
 void frustum_ray(vec2 pq, out vec3 n, out vec3 f)

@@ -23,11 +23,22 @@ layout(std430, binding = AS_BIND_UNCERTAIN) buffer Uncertain {
 };
 layout(location = 1) uniform bool list_uncertain;
 
-// Trace pixel pix through one slab; true on a hit. uncertain: see
-// tile_root. With SING, add the slab's measure to the ray's (sing_slab in
-// trace.glsl); iters gains the root finder's iterations.
-bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
-               out bool uncertain, inout float sing, inout int iters)
+// The ray polynomials of pixel pix in one slab, as the hit's normal
+// needs them again: c (in the slab's t), cv = dc/dv, the v basis bv and,
+// with FULL_PIXEL, cu = dc/du.
+struct Ray {
+    REAL c[N], cv[N], bv[N];
+#if FULL_PIXEL
+    REAL cu[N];
+#endif
+};
+
+// Trace pixel pix through one slab: the first root in the slab's t, or -1.
+// uncertain: see ray_uncertain. With SING, add the slab's measure to the
+// ray's (sing_slab in trace.glsl); iters gains the root finder's
+// iterations.
+REAL trace_slab(ivec2 pix, int slot, out Ray r, out bool uncertain,
+                inout float sing, inout int iters)
 {
     uncertain = false;
     Slot s = slots[slot];
@@ -36,35 +47,47 @@ bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
     frustum_ray(pq, n, f);
     REAL ta, tb;
     if (!tile_interval(n, f, s, ta, tb))
-        return false;
+        return -1.0;
     REAL v = REAL((pq.y - s.ext.z) / (s.ext.w - s.ext.z));
-    REAL bv[N], dbv[N], c[N], cv[N];
-    bern_basis(v, bv, dbv);
-    int base = column_base(slot, pix.x - int(s.info.z));
+    REAL dbv[N];
+    bern_basis(v, r.bv, dbv);
+    int col = pix.x - int(s.info.z), base = column_base(slot, col);
 #if FULL_PIXEL
-    REAL bu[N], dbu[N], cu[N];
+    REAL bu[N], dbu[N];
     bern_basis(REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bu, dbu);
-    contract_full(slot, bu, dbu, bv, dbv, c, cu, cv);
+    contract_full(slot, bu, dbu, r.bv, dbv, r.c, r.cu, r.cv);
 #else
-    contract(base, bv, dbv, c, cv);
+    contract(base, r.bv, dbv, r.c, r.cv);
 #endif
     REAL near;
     bool lost;
-    REAL t = tile_root(c, ta, tb, near, lost, iters);
-    // the bound is at most POLY_ERR: its sum only where that is in doubt
-    uncertain = lost || (near < POLY_ERR &&
-        near < poly_err(slot, REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bv));
+    REAL t = tile_root(r.c, ta, tb, near, lost, iters);
+    uncertain = ray_uncertain(slot, col, r.bv, near, lost);
 #if SING
-#if !FULL_PIXEL
+#if FULL_PIXEL
+    REAL cu[N] = r.cu;
+#else
     REAL cu[N];
-    contract_u_poly(base, bv, cu);
+    contract_u_poly(base, r.bv, cu);
 #endif
     // a miss keeps the smallest over the slabs, a hit its own (the CPU's)
-    float ms = sing_slab(pq, n, f, s, c, cu, cv, ta, tb, t);
+    float ms = sing_slab(pq, n, f, s, r.c, cu, r.cv, ta, tb, t);
     sing = t >= 0.0 ? ms : min(sing, ms);
 #endif
-    if (t < 0.0)
-        return false;
+    return t;
+}
+
+// Colour and depth of the hit at t of pixel pix's ray r in slot. Once per
+// pixel, after the slab loop: llvmpipe runs a loop's body for every lane
+// until the last lane leaves it, so shading inside the loop would cost
+// once per slab that any pixel of the SIMD group traces.
+void shade_hit(ivec2 pix, int slot, REAL t, Ray r, out vec4 color,
+               out float depth)
+{
+    Slot s = slots[slot];
+    vec2 pq = vec2(pix);
+    vec3 n, f;
+    frustum_ray(pq, n, f);
     // dg/du at the hit from the u-derivative table, dg/dv and dg/dt from
     // the ray polynomials.
     REAL bt[N], dbt[N];
@@ -72,24 +95,23 @@ bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
 #if FULL_PIXEL
     REAL gu = 0.0;
     for (int k = 0; k < N; k++)
-        gu += cu[k] * bt[k];
+        gu += r.cu[k] * bt[k];
 #else
-    REAL gu = contract_u(base, bv, bt);
+    REAL gu = contract_u(column_base(slot, pix.x - int(s.info.z)), r.bv, bt);
 #endif
     REAL gv = 0.0, gt = 0.0;
     for (int k = 0; k < N; k++) {
-        gv += cv[k] * bt[k];
-        gt += c[k] * dbt[k];
+        gv += r.cv[k] * bt[k];
+        gt += r.c[k] * dbt[k];
     }
     vec3 nrm = surface_normal(pq, n, f, s, t, vec3(gu, gv, gt));
     depth = s.info.x + float(t) * (s.info.y - s.info.x);
     if (isnan(depth) || isinf(depth) || any(isnan(nrm)) || any(isinf(nrm))) {
         color = vec4(1.0, 0.0, 1.0, 1.0);
         depth = float(AS_DEPTH_NONFINITE); // flagged: not a finite number
-        return true;
+        return;
     }
     color = vec4(shade(nrm, view_dir(n, f)), 1.0);
-    return true;
 }
 
 void main()
@@ -106,18 +128,23 @@ void main()
     // An uncertain miss in a slab in front makes the hit behind it
     // uncertain too: it may lie on the wrong sheet.
     bool any_uncertain = false;
+    int hit_slot = -1;
+    REAL hit_t = -1.0;
+    Ray hit;
     for (int k = 0; first >= 0 && k < grid.w; k++) {
-        vec4 color;
-        float depth;
+        Ray r;
         bool unc;
-        bool hit = cast_slab(pix, first + k, color, depth, unc, sing, iters);
+        REAL t = trace_slab(pix, first + k, r, unc, sing, iters);
         any_uncertain = any_uncertain || unc;
-        if (hit) {
-            out_color = color;
-            out_depth = depth;
+        if (t >= 0.0) {
+            hit = r;
+            hit_t = t;
+            hit_slot = first + k;
             break;
         }
     }
+    if (hit_slot >= 0)
+        shade_hit(pix, hit_slot, hit_t, hit, out_color, out_depth);
     if (any_uncertain && list_uncertain)
         upixels[atomicAdd(ucount, 1u)] = uint(pix.x) | uint(pix.y) << 16;
     if (count_iters != 0 && iters > 0)

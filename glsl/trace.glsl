@@ -69,23 +69,25 @@ bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)
 // few ulps per degree (AS_FLOAT_POLY_ERR in src/internal.h).
 #define POLY_ERR (8.0 * REAL(N) * EPS)
 
-// Per slot m_ij = max_k |g_ijk|: sum_ij B_i(u) B_j(v) m_ij bounds the
-// size of the ray's coefficients at (u, v).
-layout(std430, binding = AS_BIND_GMAG) readonly buffer Gmag { float gmag[]; };
-
-// The rounding bound of the ray polynomial at (u, v) of a slot.
-REAL poly_err(int slot, REAL u, REAL bv[N])
+// The rounding bound of the ray polynomial of a slot's pixel column col
+// at v (basis bv): sum_ij B_i(u) B_j(v) m_ij (m_ij = max_k |g_ijk|, see
+// common.glsl) bounds the size of the ray's coefficients, and pass 1 has
+// summed it over i into the column's hmag row: N loads, not N^2.
+REAL poly_err(int slot, int col, REAL bv[N])
 {
-    REAL bu[N], dbu[N];
-    bern_basis(u, bu, dbu);
+    int base = (slot * dims.z + col) * N;
     REAL m = 0.0;
-    for (int i = 0; i < N; i++) {
-        REAL s = 0.0;
-        for (int j = 0; j < N; j++)
-            s += bv[j] * REAL(gmag[(slot * N + i) * N + j]);
-        m += bu[i] * s;
-    }
+    for (int j = 0; j < N; j++)
+        m += bv[j] * REAL(hmag[base + j]);
     return POLY_ERR * m;
+}
+
+// Whether the ray's answer in a slot (pixel column col, v basis bv) may be
+// wrong within the rounding bound: near and lost from tile_root. The bound
+// is at most POLY_ERR, so its sum is only needed where that is in doubt.
+bool ray_uncertain(int slot, int col, REAL bv[N], REAL near, bool lost)
+{
+    return lost || (near < POLY_ERR && near < poly_err(slot, col, bv));
 }
 
 // The smallest |c_k| over k < kmax.

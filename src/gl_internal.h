@@ -57,6 +57,9 @@
     X(PFNGLDELETEVERTEXARRAYSPROC, DeleteVertexArrays)                        \
     X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray)                              \
     X(PFNGLDRAWARRAYSPROC, DrawArrays)                                        \
+    X(PFNGLVERTEXATTRIBPOINTERPROC, VertexAttribPointer)                      \
+    X(PFNGLENABLEVERTEXATTRIBARRAYPROC, EnableVertexAttribArray)              \
+    X(PFNGLCLEARBUFFERFVPROC, ClearBufferfv)                                  \
     X(PFNGLDISPATCHCOMPUTEPROC, DispatchCompute)                              \
     X(PFNGLBINDIMAGETEXTUREPROC, BindImageTexture)                            \
     X(PFNGLBUFFERSUBDATAPROC, BufferSubData)                                  \
@@ -112,12 +115,13 @@ as_status as__ctx_osmesa(int debug, as_ctx **out);
 /* Binding points: the uniform block (0) and the shader storage buffers,
  * in the order of the renderer's buffers (AS_BIND_UNCERTAIN: the ray
  * pass's uncertain pixels, then their re-traced patches; AS_BIND_GMAG: the
- * slots' coefficient sizes for the rounding bound); texture and image
+ * slots' coefficient sizes for the rounding bound; AS_BIND_HMAG: their
+ * column tables, written by pass 1); texture and image
  * units (image and texture units are separate name spaces). */
 enum {
     AS_BIND_FRAME, AS_BIND_SLOTS, AS_BIND_G, AS_BIND_H, AS_BIND_HU,
     AS_BIND_TILESLOT, AS_BIND_EDGES, AS_BIND_SAMPLES, AS_BIND_ITERS,
-    AS_BIND_UNCERTAIN, AS_BIND_GMAG, AS_NBIND
+    AS_BIND_UNCERTAIN, AS_BIND_GMAG, AS_BIND_HMAG, AS_NBIND
 };
 enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
        AS_UNIT_DEPTH_IMAGE = 1 };
@@ -132,7 +136,7 @@ enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
     X(AS_MAX_LIGHTS)                                                          \
     X(AS_BIND_FRAME) X(AS_BIND_SLOTS) X(AS_BIND_G) X(AS_BIND_H)               \
     X(AS_BIND_HU) X(AS_BIND_TILESLOT) X(AS_BIND_EDGES) X(AS_BIND_SAMPLES)     \
-    X(AS_BIND_ITERS) X(AS_BIND_UNCERTAIN) X(AS_BIND_GMAG)                     \
+    X(AS_BIND_ITERS) X(AS_BIND_UNCERTAIN) X(AS_BIND_GMAG) X(AS_BIND_HMAG)     \
     X(AS_UNIT_COLOR_IMAGE) X(AS_UNIT_DEPTH_TEX) X(AS_UNIT_SING_TEX)           \
     X(AS_UNIT_DEPTH_IMAGE)
 

@@ -191,6 +191,10 @@ int as__cell_empty(int d, const double *b, double margin);
 as_status as__octree_build(const as_equation *eq, const as_clip *clip,
                            int max_level, as_octree *o);
 void as__octree_free(as_octree *o);
+/* A cell's (lo[3], hi[3]) image rectangle (px0, px1, py0, py1; all of
+ * the plane if it straddles the eye's plane) and its range of w. */
+void as__cell_footprint(const as_frustum *fr, const double *cell,
+                        double rect[4], double *wlo, double *whi);
 /* Narrow each active tile's w0..w1 (fitted to the clip region) to the
  * cells in its pyramid, deactivate tiles that see none, and set occ[i]
  * to the depth bins of w0..w1 that cells occupy (all bits without a

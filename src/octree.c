@@ -299,8 +299,8 @@ static int project(const as_frustum *fr, const double x[3], double *px,
 
 /* A cell's image rectangle and its range of the frustum's w (depth is
  * affine in w, and a box's depth extremes are at its corners). */
-static void cell_footprint(const as_frustum *fr, const double *cell,
-                           double rect[4], double *wlo, double *whi)
+void as__cell_footprint(const as_frustum *fr, const double *cell,
+                        double rect[4], double *wlo, double *whi)
 {
     double span = fr->depth_far - fr->depth_near;
     rect[0] = rect[2] = INFINITY;
@@ -362,7 +362,7 @@ static void for_pairs(const as_frustum *fr, const as_octree *o, int tx,
     for (int c = 0; c < o->ncells; c++) {
         double r[4], wlo, whi;
         int idx[4];
-        cell_footprint(fr, o->cells + 6 * c, r, &wlo, &whi);
+        as__cell_footprint(fr, o->cells + 6 * c, r, &wlo, &whi);
         if (!tile_span(r, tw, th, tx, ty, idx))
             continue;
         for (int j = idx[2]; j <= idx[3]; j++)

@@ -44,6 +44,12 @@ struct as_renderer {
     program_set progs[MAX_PROGRAMS];
     int nprogs;
     GLuint buf[AS_NBIND], vao, fbo, tex_color, tex_depth, tex_sing;
+    GLuint vbo;             /* the ray pass's pixel blocks (live_blocks)   */
+    unsigned char *blocks;  /* per pixel block: may the surface be seen    */
+    float *quads;           /* their runs as triangles, 2 floats a vertex  */
+    size_t blocks_cap, quads_cap;
+    float bg[4];            /* the background the targets are cleared to   */
+    int nverts;             /* the ray pass's vertices in vbo              */
     as_singularities sing;  /* the last frame's singularity detection     */
     int fb_w, fb_h;
     as_frustum fr;
@@ -167,8 +173,14 @@ static as_status setup_gl(as_renderer *r)
                                 NULL, GL_TRUE);
     }
     gl->GenBuffers(AS_NBIND, r->buf);
+    gl->GenBuffers(1, &r->vbo);
     gl->GenVertexArrays(1, &r->vao);
     gl->GenFramebuffers(1, &r->fbo);
+    gl->BindVertexArray(r->vao);
+    gl->BindBuffer(GL_ARRAY_BUFFER, r->vbo);
+    gl->VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, NULL);
+    gl->EnableVertexAttribArray(0);
+    gl->BindVertexArray(0);
     return check_gl(r, "set-up");
 }
 
@@ -244,6 +256,8 @@ void as_renderer_destroy(as_renderer *r)
         free_targets(r);
         if (r->buf[0])
             r->gl.DeleteBuffers(AS_NBIND, r->buf);
+        if (r->vbo)
+            r->gl.DeleteBuffers(1, &r->vbo);
         if (r->vao)
             r->gl.DeleteVertexArrays(1, &r->vao);
         if (r->fbo)
@@ -254,6 +268,8 @@ void as_renderer_destroy(as_renderer *r)
     free(r->glsl_dir);
     as__plan_free(&r->plan);
     free(r->retrace);
+    free(r->blocks);
+    free(r->quads);
     free(r);
 }
 
@@ -320,7 +336,7 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
                  : "#define REAL float\n");
     static const char *const comp[] = {"common.glsl", AS_KERNELS,
                                        "coeffs.comp.glsl", 0};
-    static const char *const vert[] = {"fullscreen.vert.glsl", 0};
+    static const char *const vert[] = {"blocks.vert.glsl", 0};
     static const char *const cast[] = {"common.glsl", AS_KERNELS,
                                        "roots.glsl",  "shade.glsl",
                                        "trace.glsl",  "raycast.frag.glsl", 0};
@@ -611,6 +627,90 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     return check_gl(r, "tracing uncertain pixels again");
 }
 
+/* Side of the ray pass's pixel blocks. */
+#define PIXEL_BLOCK 16
+
+/* Whether a pixel block meets an active tile of the plan. */
+static int block_in_tiles(const as_plan *pl, int i, int j)
+{
+    int tx0 = i * PIXEL_BLOCK / pl->tw, ty0 = j * PIXEL_BLOCK / pl->th;
+    int tx1 = AS_MIN(((i + 1) * PIXEL_BLOCK - 1) / pl->tw, pl->tx - 1);
+    int ty1 = AS_MIN(((j + 1) * PIXEL_BLOCK - 1) / pl->th, pl->ty - 1);
+    for (int ty = ty0; ty <= ty1; ty++)
+        for (int tx = tx0; tx <= tx1; tx++)
+            if (pl->tile_slot[(size_t)ty * pl->tx + tx] >= 0)
+                return 1;
+    return 0;
+}
+
+/* Mark the pixel blocks of active tiles that some kept octree cell's image
+ * rectangle (widened by a pixel) meets: the surface lies in those cells,
+ * so every other pixel's ray misses (docs/DESIGN.md, "The ray pass on
+ * llvmpipe"). Without an octree every block of an active tile is marked. */
+static void mark_blocks(as_renderer *r, const as_plan *pl,
+                        const as_octree *o, int bx, int by)
+{
+    memset(r->blocks, !o, (size_t)bx * by);
+    for (int c = 0; o && c < o->ncells; c++) {
+        double rect[4], wlo, whi;
+        as__cell_footprint(&r->fr, o->cells + 6 * c, rect, &wlo, &whi);
+        /* fmax/fmin also map an unbounded (or NaN) side to the image's */
+        double x0 = fmax(floor((rect[0] - 1) / PIXEL_BLOCK), 0);
+        double x1 = fmin(floor((rect[1] + 1) / PIXEL_BLOCK), bx - 1);
+        double y0 = fmax(floor((rect[2] - 1) / PIXEL_BLOCK), 0);
+        double y1 = fmin(floor((rect[3] + 1) / PIXEL_BLOCK), by - 1);
+        for (int j = (int)y0; j <= y1; j++)
+            for (int i = (int)x0; i <= x1; i++)
+                r->blocks[(size_t)j * bx + i] = 1;
+    }
+    for (int j = 0; j < by; j++)
+        for (int i = 0; i < bx; i++)
+            if (r->blocks[(size_t)j * bx + i] && !block_in_tiles(pl, i, j))
+                r->blocks[(size_t)j * bx + i] = 0;
+}
+
+/* The ray pass's triangles into r->vbo: two per run of marked blocks in a
+ * row, in normalised device coordinates. o: the frame's octree, NULL for
+ * none; pl: the frame's plan. Returns the vertex count (0 on running out of memory: *st). */
+static int live_blocks(as_renderer *r, const as_plan *pl,
+                       const as_octree *o, as_status *st)
+{
+    int w = r->fr.width, h = r->fr.height;
+    int bx = (w + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
+    int by = (h + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
+    size_t nb = (size_t)bx * by;
+    *st = AS_OK;
+    if (!as__grow((void **)&r->blocks, &r->blocks_cap, nb) ||
+        !as__grow((void **)&r->quads, &r->quads_cap,
+                  nb * 12 * sizeof *r->quads)) {
+        *st = as__fail(AS_ERR_NOMEM, "out of memory for %zu pixel blocks",
+                       nb);
+        return 0;
+    }
+    mark_blocks(r, pl, o, bx, by);
+    int nv = 0;
+    for (int j = 0; j < by; j++)
+        for (int i = 0; i < bx; i++) {
+            if (!r->blocks[(size_t)j * bx + i])
+                continue;
+            int e = i;
+            while (e + 1 < bx && r->blocks[(size_t)j * bx + e + 1])
+                e++;
+            float x0 = 2.0f * i * PIXEL_BLOCK / w - 1;
+            float x1 = 2.0f * AS_MIN((e + 1) * PIXEL_BLOCK, w) / w - 1;
+            float y0 = 2.0f * j * PIXEL_BLOCK / h - 1;
+            float y1 = 2.0f * AS_MIN((j + 1) * PIXEL_BLOCK, h) / h - 1;
+            const float v[12] = {x0, y0, x1, y0, x1, y1,
+                                 x0, y0, x1, y1, x0, y1};
+            memcpy(r->quads + 2 * nv, v, sizeof v);
+            nv += 6;
+            i = e;
+        }
+    upload(&r->gl, GL_ARRAY_BUFFER, r->vbo, r->quads,
+           (size_t)nv * 2 * sizeof *r->quads);
+    return nv;
+}
+
 static as_status run_passes(as_renderer *r, const program_set *p,
                             const as_plan *fd, const retrace_in *rin,
                             int aa, as_render_stats *stats, int profile)
@@ -621,8 +721,11 @@ static as_status run_passes(as_renderer *r, const program_set *p,
                        r->buf[AS_BIND_FRAME]);
     for (int b = AS_BIND_FRAME + 1; b < AS_BIND_SAMPLES; b++)
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, (GLuint)b, r->buf[b]);
-    if (fd->nslots > 0 && fd->coeffs != AS_COEFFS_COLUMNS_CPU) {
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_HMAG, r->buf[AS_BIND_HMAG]);
+    if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
+        gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw * (fd->deg + 1) *
                             (as__plan_row_len(fd->deg) / 4));
         gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
@@ -640,7 +743,6 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_UNCERTAIN,
                            r->buf[AS_BIND_UNCERTAIN]);
     }
-    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
     gl->UseProgram(p->raycast);
     static const GLuint zero = 0;
     if (profile) { /* count the root finder's iterations */
@@ -652,7 +754,12 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     }
     gl->Uniform1i(0, profile);
     gl->Uniform1i(1, rin->on);
-    gl->DrawArrays(GL_TRIANGLES, 0, 3);
+    /* pixels outside the drawn blocks are misses */
+    static const float miss[4] = {AS_DEPTH_MISS, 0, 0, 0}, far[4] = {3.0e38f};
+    gl->ClearBufferfv(GL_COLOR, 0, r->bg);
+    gl->ClearBufferfv(GL_COLOR, 1, miss);
+    gl->ClearBufferfv(GL_COLOR, 2, far);
+    gl->DrawArrays(GL_TRIANGLES, 0, r->nverts);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     pass_done(r, profile, &t, &stats->t_pass_ms[1]);
     if (profile) {
@@ -686,6 +793,13 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     return check_gl(r, "drawing");
 }
 
+/* The size tables' column sums of pass 1 (hmag in glsl/common.glsl). */
+static size_t hmag_bytes(const as_plan *pl)
+{
+    return AS_MAX((size_t)pl->nslots * pl->tw * (pl->deg + 1), 1) *
+           sizeof(float);
+}
+
 /* What the frame keeps in GPU memory: its buffers and the two targets. */
 static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
                         size_t hsize, int aa_pixels)
@@ -693,7 +807,8 @@ static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
     size_t pixels = (size_t)r->fr.width * r->fr.height;
     return sizeof(as_gl_frame) +
            (size_t)pl->nslots * AS_PLAN_SLOT_FLOATS * sizeof(float) +
-           pl->g_bytes + 2 * hsize + (size_t)pl->tx * pl->ty * 4 +
+           pl->g_bytes + 2 * hsize + hmag_bytes(pl) +
+           (size_t)pl->tx * pl->ty * 4 +
            (16 + 4 * pixels) + (size_t)aa_pixels * 4 * 4 * sizeof(float) +
            pixels * (4 + 4);
 }
@@ -758,10 +873,15 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, hsize);
         scratch(r, AS_BIND_HU, hsize);
     }
+    scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
     upload(&r->gl, ssbo, r->buf[AS_BIND_TILESLOT], pl->tile_slot,
            (size_t)pl->tx * pl->ty * sizeof(int32_t));
     scratch(r, AS_BIND_EDGES, 16 + 4 * (size_t)r->fr.width * r->fr.height);
-    if ((st = check_gl(r, "upload")) != AS_OK)
+    memcpy(r->bg, frame.col_bg, sizeof r->bg);
+    int octree = o->singularities == AS_SING_OFF && pl->oct_built &&
+                 pl->oct.valid;
+    r->nverts = live_blocks(r, pl, octree ? &pl->oct : NULL, &st);
+    if (st != AS_OK || (st = check_gl(r, "upload")) != AS_OK)
         return st;
     double t3 = now_ms();
     stats->t_upload_ms = t3 - t2;
