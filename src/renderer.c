@@ -628,7 +628,7 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
 }
 
 /* Side of the ray pass's pixel blocks. */
-#define PIXEL_BLOCK 16
+#define PIXEL_BLOCK 8
 
 /* Whether a pixel block meets an active tile of the plan. */
 static int block_in_tiles(const as_plan *pl, int i, int j)
