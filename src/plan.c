@@ -30,6 +30,7 @@ void as__plan_free(as_plan *p)
     free(p->h);
     free(p->vff_work);
     free(p->gtmp);
+    free(p->halves);
     free(p->occ);
     free(p->stage);
     free(p->gmag);
@@ -113,7 +114,8 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;
-        as_status st = as__octree_build(eq, clip, AS_OCTREE_LEVELS, &p->oct);
+        as_status st = as__octree_build(
+            eq, clip, as__octree_levels_for_degree(eq->poly.deg), &p->oct);
         if (st != AS_OK)
             return st;
         p->oct_built = 1;
@@ -144,45 +146,66 @@ static double ray_magnitude(int d, const double *g, double u, double v)
     return m;
 }
 
-/* Fraction of a 4x4 grid of the slab's rays (over its whole w range) whose
- * answer in float would be uncertain: the test of glsl/trace.glsl's
- * tile_root, with its bound AS_FLOAT_POLY_ERR scaled by the ray's
- * coefficient size. g: dense (d+1)^3. */
-static double uncertain_fraction(int d, const double *g)
+/* The rays of a 4x4 grid of the slab's (over its whole w range) whose
+ * answer in float would be uncertain, as a mask: the test of
+ * glsl/trace.glsl's tile_root, with its bound AS_FLOAT_POLY_ERR scaled by
+ * the ray's coefficient size. Rays in `skip` (found to hit in a slab in
+ * front) are not traced: the ray pass stops at their hit. *hits gets the
+ * rays that hit in this slab. g: dense (d+1)^3. */
+static unsigned uncertain_rays(int d, const double *g, unsigned skip,
+                               unsigned *hits)
 {
     as_root_opts ro = {.tol = 1e-10};
-    int bad = 0;
+    unsigned bad = 0;
+    *hits = 0;
     for (int r = 0; r < 16; r++) {
         double c[AS_MAX_DEGREE + 1], l[AS_MAX_DEGREE + 1],
             rr[AS_MAX_DEGREE + 1], x, m = INFINITY;
         double u = ((r & 3) + 0.5) / 4, v = ((r >> 2) + 0.5) / 4;
+        if (skip >> r & 1)
+            continue;
         as_vff_ray(d, g, u, v, c);
         int kmax = d + 1;
         if (as_root_first(d, c, &ro, &x, NULL) != AS_ROOT_NONE) {
             as_bern_subdivide(d, c, x, l, rr);
             memcpy(c, l, sizeof l);
             kmax = d; /* the polygon left of the root, less the root */
+            *hits |= 1u << r;
         }
         for (int k = 0; k < kmax; k++)
             m = fmin(m, fabs(c[k]));
-        bad += m < AS_FLOAT_POLY_ERR(d) &&
-               m < AS_FLOAT_POLY_ERR(d) * ray_magnitude(d, g, u, v);
+        if (m < AS_FLOAT_POLY_ERR(d) &&
+            m < AS_FLOAT_POLY_ERR(d) * ray_magnitude(d, g, u, v))
+            bad |= 1u << r;
     }
-    return bad / 16.0;
+    return bad;
+}
+
+static int popcount16(unsigned m)
+{
+    int n = 0;
+    for (; m; m &= m - 1)
+        n++;
+    return n;
 }
 
 /* Whether a slab is split again: its interpolant misses f by more than a
  * tenth of float's rounding bound, or (from degree 10, where float loses
  * digits to the range of f along the rays) float would leave more than
- * two of its sample rays in doubt. Below degree 10 the rays in doubt are
- * mostly grazing ones, which no split helps, and the pixel re-trace is
- * cheaper than more slabs (docs/DESIGN.md). */
-static int split_again(int d, const double *g, const as_slab_est *e)
+ * two of its sample rays in doubt, not counting those that hit in a slab
+ * in front (`resolved`: the ray pass never reaches this slab for them).
+ * Below degree 10 the rays in doubt are mostly grazing ones, which no
+ * split helps, and the pixel re-trace is cheaper than more slabs
+ * (docs/DESIGN.md). *hits: the sample rays that hit here (0 where not
+ * traced). */
+static int split_again(int d, const double *g, const as_slab_est *e,
+                       unsigned resolved, unsigned *hits)
 {
+    *hits = 0;
     if (!e->live)
         return 0;
     return e->err > 0.1 * AS_FLOAT_POLY_ERR(d) ||
-           (d >= 10 && uncertain_fraction(d, g) > 2.5 / 16);
+           (d >= 10 && popcount16(uncertain_rays(d, g, resolved, hits)) > 2);
 }
 
 /* Store a slab's scaled coefficients (dense) in rows of the plan's row
@@ -195,10 +218,54 @@ static void store_slab(int d, const double *g, double *dst)
             dst[(size_t)ij * rl + k] = k < n ? g[(size_t)ij * n + k] : 0;
 }
 
+/* A half that subdivision gives is used as it is while its carried-over
+ * error estimate stays this far below the split rule's: the interpolated
+ * one would not decide otherwise. */
+#define HALF_ERR_MAX(d) (0.01 * AS_FLOAT_POLY_ERR(d))
+
+/* Slab k's form into p->gtmp with its estimate: with pop, the back half
+ * that a split left on top of the stack (slab k's), else interpolated
+ * from f. */
+static as_status slab_form(as_plan *p, const as_equation *eq,
+                           const as_frustum *fr, const as_tile *t,
+                           double wa, double wb, int pop, int *npend,
+                           as_slab_est *pend, as_slab_est *e)
+{
+    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    if (pop && *npend > 0) {
+        *e = pend[--*npend];
+        if (e->err <= HALF_ERR_MAX(p->deg)) {
+            memcpy(p->gtmp, p->halves + *npend * n3, n3 * sizeof *p->gtmp);
+            return AS_OK;
+        }
+    }
+    as_trilinear L;
+    as__slab_map(fr, t, wa, wb, &L);
+    return as__slab_vff(eq, &L, p->vff_work, p->gtmp, e);
+}
+
+/* Halve slab k (its form in p->gtmp, estimate *e): the back half goes
+ * on the stack, the front half and its estimate replace slab k's.
+ * Returns whether the front half may be used as it is (else it is
+ * interpolated from f). */
+static int halve(as_plan *p, as_slab_est *e, int *npend, as_slab_est *pend)
+{
+    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    as_slab_est ef;
+    as__slab_half(p->deg, p->gtmp, e, 1, p->halves + *npend * n3,
+                  &pend[*npend]);
+    ++*npend;
+    as__slab_half(p->deg, p->gtmp, e, 0, p->gtmp, &ef);
+    *e = ef;
+    return ef.err <= HALF_ERR_MAX(p->deg);
+}
+
 /* One tile's slabs, front to back: the octree's bins in p->slabs shares,
- * each halved while split_again says so and room is left. Each live slab's coefficients go to the staging
- * buffer at *nstage; ranges and liveness to wa, wb, live. Returns the
- * count. */
+ * each halved while split_again says so and room is left. A half comes
+ * from its slab by subdivision in double where that keeps the error
+ * estimate small (docs/DESIGN.md, "Per-slab precision"), else from f.
+ * Each live slab's coefficients go to the staging buffer at *nstage;
+ * ranges and liveness to wa, wb, live. Returns the count. */
 static int tile_slabs(as_plan *p, const as_equation *eq,
                       const as_frustum *fr, size_t ti, double *wa,
                       double *wb, int *live, as_status *st)
@@ -208,23 +275,33 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
     /* splitting may double the slabs asked for, or reach 8 */
     int most = AS_MIN(AS_PLAN_MAX_SLABS, AS_MAX(2 * p->slabs, 8));
     size_t per = (size_t)(d + 1) * (d + 1) * as__plan_row_len(d);
+    as_slab_est pend[AS_PLAN_MAX_SLABS], e;
+    /* have: p->gtmp holds slab k's form; pop: slab k is on the stack if
+     * a split left one there */
+    int npend = 0, have = 0, pop = 1;
+    unsigned resolved = 0, hits; /* sample rays that hit in front */
     *st = AS_OK;
     for (int k = 0; k < ns;) {
-        as_trilinear L;
-        as_slab_est e;
-        as__slab_map(fr, t, wa[k], wb[k], &L);
-        if ((*st = as__slab_vff(eq, &L, p->vff_work, p->gtmp, &e)) != AS_OK)
+        if (!have &&
+            (*st = slab_form(p, eq, fr, t, wa[k], wb[k], pop, &npend, pend,
+                             &e)) != AS_OK)
             return 0;
+        have = 0;
+        pop = 1;
+        hits = 0;
         if (ns < most && wb[k] - wa[k] > 1e-6 &&
-            split_again(d, p->gtmp, &e)) {
+            split_again(d, p->gtmp, &e, resolved, &hits)) {
             memmove(wa + k + 1, wa + k, (size_t)(ns - k) * sizeof *wa);
             memmove(wb + k + 1, wb + k, (size_t)(ns - k) * sizeof *wb);
             wb[k] = wa[k + 1] = 0.5 * (wa[k] + wb[k]);
             ns++;
             p->stats.slabs_split++;
-            continue; /* the front half first */
+            have = halve(p, &e, &npend, pend);
+            pop = have; /* a front half to interpolate is not stacked */
+            continue;   /* the front half first */
         }
         p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, e.gmax);
+        resolved |= hits;
         live[k] = e.live;
         if (e.live) {
             if (!as__grow((void **)&p->stage, &p->stage_cap,
@@ -322,6 +399,8 @@ static as_status compute_tiles(as_plan *p, const as_equation *eq,
     if (!as__grow((void **)&p->vff_work, &p->vff_work_cap,
                   as_vff_work_size(eq) * sizeof(double)) ||
         !as__grow((void **)&p->gtmp, &p->gtmp_cap, n3 * sizeof(double)) ||
+        !as__grow((void **)&p->halves, &p->halves_cap,
+                  AS_PLAN_MAX_SLABS * n3 * sizeof(double)) ||
         !as__grow((void **)&p->slabw, &p->slabw_cap,
                   ntiles * AS_PLAN_MAX_SLABS * 3 * sizeof(double)))
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles of "
@@ -492,4 +571,22 @@ int as__slabs_for_degree(int d)
     if (d <= 16)
         return 2;
     return 4;
+}
+
+/* The octree's levels: at low degree float is right over the whole clip
+ * region, so the octree only narrows the depth ranges, and with one slab
+ * a tile the ray pass costs the same whatever the range; a few levels
+ * still drop tiles that see no surface. From degree 7 the full depth:
+ * with 4 levels the Chmutov surface of degree 8 in the default sphere
+ * had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
+ * "Object-space bounds"). */
+int as__octree_levels_for_degree(int d)
+{
+    if (d <= 2)
+        return 2;
+    if (d <= 4)
+        return 3;
+    if (d <= 6)
+        return 4;
+    return AS_OCTREE_LEVELS;
 }
