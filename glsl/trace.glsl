@@ -69,22 +69,16 @@ bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)
 // few ulps per degree (AS_FLOAT_POLY_ERR in src/internal.h).
 #define POLY_ERR (8.0 * REAL(N) * EPS)
 
-// Per slot m_ij = max_k |g_ijk|: sum_ij B_i(u) B_j(v) m_ij bounds the
-// size of the ray's coefficients at (u, v).
-layout(std430, binding = AS_BIND_GMAG) readonly buffer Gmag { float gmag[]; };
-
-// The rounding bound of the ray polynomial at (u, v) of a slot.
-REAL poly_err(int slot, REAL u, REAL bv[N])
+// The rounding bound of the ray polynomial of a slot's pixel column col
+// at v (basis bv): sum_ij B_i(u) B_j(v) m_ij (m_ij = max_k |g_ijk|, see
+// common.glsl) bounds the size of the ray's coefficients, and pass 1 has
+// summed it over i into the column's hmag row: N loads, not N^2.
+REAL poly_err(int slot, int col, REAL bv[N])
 {
-    REAL bu[N], dbu[N];
-    bern_basis(u, bu, dbu);
+    int base = (slot * dims.z + col) * N;
     REAL m = 0.0;
-    for (int i = 0; i < N; i++) {
-        REAL s = 0.0;
-        for (int j = 0; j < N; j++)
-            s += bv[j] * REAL(gmag[(slot * N + i) * N + j]);
-        m += bu[i] * s;
-    }
+    for (int j = 0; j < N; j++)
+        m += bv[j] * REAL(hmag[base + j]);
     return POLY_ERR * m;
 }
 
@@ -205,20 +199,20 @@ REAL root_spread(REAL c[N], REAL s, REAL err, out bool quad)
 
 // Whether the answer t (tile coordinates, -1 for a miss) of the ray
 // polynomial c on [ta, tb] may be wrong within the rounding bound of its
-// control polygon: near and lost from tile_root; u, bv the ray's place in
-// the slot; wspan the slab's depth in w. First the cheap test (the
+// control polygon: near and lost from tile_root; col, bv the ray's pixel
+// column and v basis in the slot; wspan the slab's depth in w. First the cheap test (the
 // polygon's own coefficients, see tile_root); where the polygon changes
 // sign and the answer is a miss, or its part left of the root changes
 // sign, the pieces a root finder would discard are examined too — a
 // grazing pair of roots, or a root passed, hides there behind large
 // coefficients of both signs.
-bool ray_uncertain(int slot, REAL u, REAL bv[N], REAL c[N], REAL ta,
+bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
                    REAL tb, REAL t, REAL near, bool lost, float wspan)
 {
     if (lost)
         return true;
     // the bound is at most POLY_ERR: its sum only where that is in doubt
-    if (near < POLY_ERR && near < poly_err(slot, u, bv))
+    if (near < POLY_ERR && near < poly_err(slot, col, bv))
         return true;
     if (!has_sign_change(c))
         return false; // one sign on the whole slab: near said it all
@@ -232,8 +226,8 @@ bool ray_uncertain(int slot, REAL u, REAL bv[N], REAL c[N], REAL ta,
         bool quad;
         REAL sp = root_spread(cr, s, UNC_SPREAD_SHARE * POLY_ERR, quad);
         if (quad && sp * wper > REAL(UNC_SPREAD)) {
-            sp = root_spread(cr, s, UNC_SPREAD_SHARE * poly_err(slot, u, bv),
-                             quad);
+            REAL e = UNC_SPREAD_SHARE * poly_err(slot, col, bv);
+            sp = root_spread(cr, s, e, quad);
             if (quad && sp * wper > REAL(UNC_SPREAD))
                 return true;
         }
@@ -256,7 +250,7 @@ bool ray_uncertain(int slot, REAL u, REAL bv[N], REAL c[N], REAL ta,
     // the pieces' restriction rounds once more: twice the typical rounding
     REAL m = exclusion_near(cr, hi);
     return m < 2.0 * UNC_TYPICAL * POLY_ERR &&
-           m < 2.0 * UNC_TYPICAL * poly_err(slot, u, bv);
+           m < 2.0 * UNC_TYPICAL * poly_err(slot, col, bv);
 }
 
 // The Jacobian J of the tile's map at tile coordinates (u, v, t) of pixel
