@@ -8,8 +8,10 @@
 #include "internal.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* Halvings of a piece at most (2^12 pieces per interval). */
 #define RETRACE_DEPTH 12
@@ -149,17 +151,71 @@ static void retrace_one(const as_plan *pl, const as_equation *eq,
                   << (8 * i);
 }
 
+/* One worker's share of the list: pixels first, first + stride, ... */
+typedef struct retrace_job {
+    const as_plan *pl;
+    const as_equation *eq;
+    const as_frustum *fr;
+    const as_clip *clip;
+    const as_style *style;
+    const uint32_t *pixels;
+    uint32_t *patches;
+    size_t n, first, stride;
+    double *work;
+} retrace_job;
+
+static void *retrace_worker(void *arg)
+{
+    retrace_job *j = arg;
+    for (size_t i = j->first; i < j->n; i += j->stride)
+        retrace_one(j->pl, j->eq, j->fr, j->clip, j->style, j->pixels[i],
+                    j->work, j->patches + 4 * i);
+    return NULL;
+}
+
+/* Workers for n pixels: one per online CPU (at most RETRACE_THREADS), but
+ * none idle for want of work (a pixel costs 10-30 us, a thread ~50 us). */
+#define RETRACE_THREADS 64
+#define RETRACE_PIXELS_PER_THREAD 64
+static int retrace_threads(size_t n)
+{
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    size_t t = cpus > 0 ? (size_t)cpus : 1;
+    if (t > RETRACE_THREADS)
+        t = RETRACE_THREADS;
+    if (t > n / RETRACE_PIXELS_PER_THREAD)
+        t = n / RETRACE_PIXELS_PER_THREAD;
+    return t > 0 ? (int)t : 1;
+}
+
 as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              const as_frustum *fr, const as_clip *clip,
                              const as_style *style, size_t n,
                              const uint32_t *pixels, uint32_t *patches)
 {
-    double *work = malloc(as__retrace_work_size(eq) * sizeof *work);
+    int nt = retrace_threads(n);
+    size_t ws = as__retrace_work_size(eq);
+    double *work = malloc((size_t)nt * ws * sizeof *work);
     if (!work)
         return as__fail(AS_ERR_NOMEM, "out of memory");
-    for (size_t i = 0; i < n; i++)
-        retrace_one(pl, eq, fr, clip, style, pixels[i], work,
-                    patches + 4 * i);
+    (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
+    retrace_job job[RETRACE_THREADS];
+    pthread_t th[RETRACE_THREADS];
+    int running[RETRACE_THREADS] = {0};
+    for (int t = 0; t < nt; t++)
+        job[t] = (retrace_job){pl, eq, fr, clip, style, pixels, patches,
+                               n, (size_t)t, (size_t)nt, work + t * ws};
+    /* Worker 0, and any whose thread could not start, run here: a failed
+     * start costs only time. */
+    for (int t = 1; t < nt; t++)
+        running[t] = pthread_create(&th[t], NULL, retrace_worker,
+                                    &job[t]) == 0;
+    for (int t = 0; t < nt; t++)
+        if (!running[t])
+            retrace_worker(&job[t]);
+    for (int t = 1; t < nt; t++)
+        if (running[t])
+            pthread_join(th[t], NULL);
     free(work);
     return AS_OK;
 }
