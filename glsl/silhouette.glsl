@@ -1,7 +1,8 @@
 // The silhouette passes' shared buffers: the list of pixels that pass 3a
-// (edges.comp.glsl) finds and the samples that pass 3b (aa.comp.glsl)
-// traces for pass 3c (blend.comp.glsl). Read-only, except in the pass
-// that writes them: the host defines EDGES_ACCESS or SAMPLES_ACCESS there.
+// (edges.comp.glsl) finds and the samples that pass 3b (the ray-casting
+// program, raycast.frag.glsl) traces for pass 3c (blend.comp.glsl).
+// Read-only, except in the passes that write them: the host defines
+// EDGES_ACCESS or SAMPLES_ACCESS there.
 #ifndef EDGES_ACCESS
 #define EDGES_ACCESS readonly
 #endif

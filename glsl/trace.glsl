@@ -37,17 +37,6 @@ void contract_full(int slot, REAL bu[N], REAL dbu[N], REAL bv[N],
 }
 #endif
 
-// dg/du at (v, t): sum_j B_j(v) sum_k HU[j][k] B_k(t).
-REAL contract_u(int base, REAL bv[N], REAL bt[N])
-{
-    REAL cu[N];
-    contract_u_poly(base, bv, cu);
-    REAL gu = 0.0;
-    for (int k = 0; k < N; k++)
-        gu += cu[k] * bt[k];
-    return gu;
-}
-
 // Where the ray n->f (in tile coordinates) enters and leaves the clip
 // region.
 bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)

@@ -4,7 +4,8 @@
  *         interpolate each active tile's VFF in double, scale it, upload;
  *   pass 1 (compute)  H[col][j][k] = sum_i g_ijk B_i(u_col) per tile column;
  *   pass 2 (fragment) per pixel: ray polynomial from H, clip, root, shade;
- *   pass 3 (compute)  list the pixels on silhouettes, supersample them.
+ *   pass 3 (compute)  list the pixels on silhouettes; supersample them with
+ *         the pass-2 program (one fragment per sample), blend (compute).
  * docs/DESIGN.md gives the measurements behind each choice.
  */
 #include "gl_internal.h"
@@ -28,7 +29,7 @@ typedef struct as_gl_frame {
 
 typedef struct program_set {
     int deg, precision, method, full_pixel, rolled, sing;
-    GLuint coeffs, raycast, edges, aa, blend, patch;
+    GLuint coeffs, raycast, edges, blend, patch;
 } program_set;
 
 #define MAX_PROGRAMS 12
@@ -226,9 +227,8 @@ static void free_targets(as_renderer *r)
 
 static void delete_programs(as_gl *gl, program_set *p)
 {
-    GLuint all[6] = {p->coeffs, p->raycast, p->edges, p->aa, p->blend,
-                     p->patch};
-    for (int i = 0; i < 6; i++)
+    GLuint all[5] = {p->coeffs, p->raycast, p->edges, p->blend, p->patch};
+    for (int i = 0; i < 5; i++)
         if (all[i])
             gl->DeleteProgram(all[i]);
 }
@@ -323,12 +323,10 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
     static const char *const vert[] = {"fullscreen.vert.glsl", 0};
     static const char *const cast[] = {"common.glsl", AS_KERNELS,
                                        "roots.glsl",  "shade.glsl",
-                                       "trace.glsl",  "raycast.frag.glsl", 0};
+                                       "trace.glsl",  "silhouette.glsl",
+                                       "raycast.frag.glsl", 0};
     static const char *const edges[] = {"common.glsl", "silhouette.glsl",
                                         "edges.comp.glsl", 0};
-    static const char *const aa[] = {"common.glsl", AS_KERNELS, "roots.glsl",
-                                     "shade.glsl", "trace.glsl",
-                                     "silhouette.glsl", "aa.comp.glsl", 0};
     static const char *const blend[] = {"common.glsl", "silhouette.glsl",
                                         "blend.comp.glsl", 0};
     static const char *const patch[] = {"common.glsl", "patch.comp.glsl", 0};
@@ -336,21 +334,20 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
     if (!kern)
         return AS_ERR_NOMEM;
     program_set p = {deg, precision, method, full_pixel, rolled, sing,
-                     0, 0, 0, 0, 0, 0};
+                     0, 0, 0, 0, 0};
     /* Each program: the set's defines, then the buffers it writes (the
      * rest are read-only). */
     struct {
         const char *extra;
         const char *const *vert, *const *frag, *const *comp;
         GLuint *out;
-    } build[6] = {{"#define H_ACCESS\n", NULL, NULL, comp, &p.coeffs},
-                  {"", vert, cast, NULL, &p.raycast},
+    } build[5] = {{"#define H_ACCESS\n", NULL, NULL, comp, &p.coeffs},
+                  {"#define SAMPLES_ACCESS\n", vert, cast, NULL, &p.raycast},
                   {"#define EDGES_ACCESS\n", NULL, NULL, edges, &p.edges},
-                  {"#define SAMPLES_ACCESS\n", NULL, NULL, aa, &p.aa},
                   {"", NULL, NULL, blend, &p.blend},
                   {"", NULL, NULL, patch, &p.patch}};
     as_status st = AS_OK;
-    for (int i = 0; i < 6 && st == AS_OK; i++) {
+    for (int i = 0; i < 5 && st == AS_OK; i++) {
         char all[1600];
         int cached = 0;
         snprintf(all, sizeof all, "%s%s", defs, build[i].extra);
@@ -507,11 +504,37 @@ static void dispatch_2d(as_gl *gl, size_t total)
     gl->DispatchCompute(gx, (GLuint)((groups + gx - 1) / gx), 1);
 }
 
+/* Pass 3b: the silhouette samples, traced by the ray-casting program
+ * with one fragment per sample (glsl/raycast.frag.glsl). Drawn into the
+ * same framebuffer with the same state as pass 2, so llvmpipe reuses the
+ * code it generated there; the fragments write samples[] and are
+ * discarded. A draw covers at most width x height samples. */
+static void trace_samples(as_renderer *r, const program_set *p, int n)
+{
+    as_gl *gl = &r->gl;
+    int w = r->fr.width, h = r->fr.height;
+    gl->BindVertexArray(r->vao);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo);
+    gl->UseProgram(p->raycast);
+    gl->Uniform1i(0, 0); /* no iteration count */
+    gl->Uniform1i(1, 0); /* no uncertain list  */
+    gl->Uniform1i(2, n);
+    for (int base = 0; base < n; base += w * h) {
+        int rows = AS_MIN(h, (n - base + w - 1) / w);
+        gl->Uniform1i(3, base);
+        gl->Viewport(0, 0, w, rows);
+        gl->DrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    gl->Viewport(0, 0, w, h);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
+    gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+}
+
 /* Pass 3: count the flagged pixels and list the silhouette ones; with
- * antialiasing supersample them, slab by slab, and blend the samples over
+ * antialiasing supersample them (trace_samples) and blend the samples over
  * the colour image. Returns the counts (listed, flagged). */
-static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
-                          int aa, GLuint counts[3])
+static void finish_pixels(as_renderer *r, const program_set *p, int aa,
+                          GLuint counts[3])
 {
     as_gl *gl = &r->gl;
     static const GLuint zero[4];
@@ -537,12 +560,7 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
     scratch(r, AS_BIND_SAMPLES, (size_t)counts[0] * 4 * 4 * sizeof(float));
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_SAMPLES,
                        r->buf[AS_BIND_SAMPLES]);
-    gl->UseProgram(p->aa);
-    for (int k = 0; k < slabs; k++) {
-        gl->Uniform1i(0, k);
-        dispatch_2d(gl, (size_t)counts[0] * 4);
-        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-    }
+    trace_samples(r, p, 4 * (int)counts[0]);
     gl->BindImageTexture(AS_UNIT_COLOR_IMAGE, r->tex_color, 0, GL_FALSE, 0, GL_WRITE_ONLY,
                          GL_RGBA8);
     gl->UseProgram(p->blend);
@@ -652,6 +670,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     }
     gl->Uniform1i(0, profile);
     gl->Uniform1i(1, rin->on);
+    gl->Uniform1i(2, 0); /* pixels, not silhouette samples */
     gl->DrawArrays(GL_TRIANGLES, 0, 3);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     pass_done(r, profile, &t, &stats->t_pass_ms[1]);
@@ -672,7 +691,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         t = now_ms();
     if (fd->nslots > 0) {
         GLuint counts[3] = {0, 0, 0};
-        finish_pixels(r, p, fd->slabs, aa, counts);
+        finish_pixels(r, p, aa, counts);
         stats->aa_pixels = aa ? (int)counts[0] : 0;
         stats->nonfinite_pixels = (int)counts[1];
         stats->singular_pixels = p->sing ? (int)counts[2] : 0;

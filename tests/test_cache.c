@@ -14,7 +14,7 @@
 
 /* Programs per frame: column tables, ray pass, silhouette list,
  * antialiasing, blend, and the patch of pixels traced again. */
-#define NPROG 6
+#define NPROG 5
 
 typedef struct fixture {
     char dir[64];
