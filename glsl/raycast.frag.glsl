@@ -31,9 +31,11 @@ layout(std430, binding = AS_BIND_UNCERTAIN) buffer Uncertain {
 };
 layout(location = 1) uniform bool list_uncertain;
 // The silhouette pass: the number of samples listed (0 in the ray pass),
-// and the first sample of this draw.
+// the first sample of this draw, and the height of a band of rows whose
+// columns hold consecutive samples (4, or 1 in an image under 4 rows).
 layout(location = 2) uniform int aa_samples;
 layout(location = 3) uniform int aa_base;
+layout(location = 4) uniform int aa_band;
 
 // Trace pixel pix, at offset off from its centre, through one slab; true
 // on a hit. uncertain: see tile_root. With SING, add the slab's measure
@@ -118,7 +120,10 @@ void main()
     int id = 0;
     bool spare = false; // past the list: traces nothing
     if (aa_samples > 0) { // the silhouette pass: sample id of the list
-        id = aa_base + pix.y * dims.x + pix.x;
+        // a column of a band: one listed pixel's 4 samples, so a 4x4
+        // block of fragments (shaded together) traces 4 listed pixels
+        id = aa_base + (pix.y / aa_band) * aa_band * dims.x +
+             pix.x * aa_band + pix.y % aa_band;
         spare = id >= aa_samples;
         // no discard here: an early one made the ray pass 1.8x slower
         id = min(id, aa_samples - 1);

@@ -512,15 +512,18 @@ static void dispatch_2d(as_gl *gl, size_t total)
 static void trace_samples(as_renderer *r, const program_set *p, int n)
 {
     as_gl *gl = &r->gl;
-    int w = r->fr.width, h = r->fr.height;
+    int w = r->fr.width, h = r->fr.height, band = h >= 4 ? 4 : 1;
+    int fill = h - h % band; /* rows of whole bands */
     gl->BindVertexArray(r->vao);
     gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo);
     gl->UseProgram(p->raycast);
     gl->Uniform1i(0, 0); /* no iteration count */
     gl->Uniform1i(1, 0); /* no uncertain list  */
     gl->Uniform1i(2, n);
-    for (int base = 0; base < n; base += w * h) {
-        int rows = AS_MIN(h, (n - base + w - 1) / w);
+    gl->Uniform1i(4, band);
+    for (int base = 0; base < n; base += w * fill) {
+        int bands = (n - base + band * w - 1) / (band * w);
+        int rows = AS_MIN(fill, band * bands);
         gl->Uniform1i(3, base);
         gl->Viewport(0, 0, w, rows);
         gl->DrawArrays(GL_TRIANGLES, 0, 3);
