@@ -4,8 +4,7 @@
  *         interpolate each active tile's VFF in double, scale it, upload;
  *   pass 1 (compute)  H[col][j][k] = sum_i g_ijk B_i(u_col) per tile column;
  *   pass 2 (fragment) per pixel: ray polynomial from H, clip, root, shade;
- *   pass 3 (compute)  list the pixels on silhouettes; supersample them with
- *         the pass-2 program (one fragment per sample), blend (compute).
+ *   pass 3 (compute)  list the pixels on silhouettes, supersample them.
  * docs/DESIGN.md gives the measurements behind each choice.
  */
 #include "gl_internal.h"
@@ -29,7 +28,7 @@ typedef struct as_gl_frame {
 
 typedef struct program_set {
     int deg, precision, method, full_pixel, rolled, sing;
-    GLuint coeffs, raycast, edges, blend, patch;
+    GLuint coeffs, raycast, edges, aa, blend, patch;
 } program_set;
 
 #define MAX_PROGRAMS 12
@@ -45,6 +44,12 @@ struct as_renderer {
     program_set progs[MAX_PROGRAMS];
     int nprogs;
     GLuint buf[AS_NBIND], vao, fbo, tex_color, tex_depth, tex_sing;
+    GLuint vbo;             /* the ray pass's pixel blocks (live_blocks)   */
+    unsigned char *blocks;  /* per pixel block: may the surface be seen    */
+    float *quads;           /* their runs as triangles, 2 floats a vertex  */
+    size_t blocks_cap, quads_cap;
+    float bg[4];            /* the background the targets are cleared to   */
+    int nverts;             /* the ray pass's vertices in vbo              */
     as_singularities sing;  /* the last frame's singularity detection     */
     int fb_w, fb_h;
     as_frustum fr;
@@ -168,8 +173,14 @@ static as_status setup_gl(as_renderer *r)
                                 NULL, GL_TRUE);
     }
     gl->GenBuffers(AS_NBIND, r->buf);
+    gl->GenBuffers(1, &r->vbo);
     gl->GenVertexArrays(1, &r->vao);
     gl->GenFramebuffers(1, &r->fbo);
+    gl->BindVertexArray(r->vao);
+    gl->BindBuffer(GL_ARRAY_BUFFER, r->vbo);
+    gl->VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, NULL);
+    gl->EnableVertexAttribArray(0);
+    gl->BindVertexArray(0);
     return check_gl(r, "set-up");
 }
 
@@ -227,8 +238,9 @@ static void free_targets(as_renderer *r)
 
 static void delete_programs(as_gl *gl, program_set *p)
 {
-    GLuint all[5] = {p->coeffs, p->raycast, p->edges, p->blend, p->patch};
-    for (int i = 0; i < 5; i++)
+    GLuint all[6] = {p->coeffs, p->raycast, p->edges, p->aa, p->blend,
+                     p->patch};
+    for (int i = 0; i < 6; i++)
         if (all[i])
             gl->DeleteProgram(all[i]);
 }
@@ -244,6 +256,8 @@ void as_renderer_destroy(as_renderer *r)
         free_targets(r);
         if (r->buf[0])
             r->gl.DeleteBuffers(AS_NBIND, r->buf);
+        if (r->vbo)
+            r->gl.DeleteBuffers(1, &r->vbo);
         if (r->vao)
             r->gl.DeleteVertexArrays(1, &r->vao);
         if (r->fbo)
@@ -254,6 +268,8 @@ void as_renderer_destroy(as_renderer *r)
     free(r->glsl_dir);
     as__plan_free(&r->plan);
     free(r->retrace);
+    free(r->blocks);
+    free(r->quads);
     free(r);
 }
 
@@ -320,13 +336,15 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
                  : "#define REAL float\n");
     static const char *const comp[] = {"common.glsl", AS_KERNELS,
                                        "coeffs.comp.glsl", 0};
-    static const char *const vert[] = {"fullscreen.vert.glsl", 0};
+    static const char *const vert[] = {"blocks.vert.glsl", 0};
     static const char *const cast[] = {"common.glsl", AS_KERNELS,
                                        "roots.glsl",  "shade.glsl",
-                                       "trace.glsl",  "silhouette.glsl",
-                                       "raycast.frag.glsl", 0};
+                                       "trace.glsl",  "raycast.frag.glsl", 0};
     static const char *const edges[] = {"common.glsl", "silhouette.glsl",
                                         "edges.comp.glsl", 0};
+    static const char *const aa[] = {"common.glsl", AS_KERNELS, "roots.glsl",
+                                     "shade.glsl", "trace.glsl",
+                                     "silhouette.glsl", "aa.comp.glsl", 0};
     static const char *const blend[] = {"common.glsl", "silhouette.glsl",
                                         "blend.comp.glsl", 0};
     static const char *const patch[] = {"common.glsl", "patch.comp.glsl", 0};
@@ -334,20 +352,21 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
     if (!kern)
         return AS_ERR_NOMEM;
     program_set p = {deg, precision, method, full_pixel, rolled, sing,
-                     0, 0, 0, 0, 0};
+                     0, 0, 0, 0, 0, 0};
     /* Each program: the set's defines, then the buffers it writes (the
      * rest are read-only). */
     struct {
         const char *extra;
         const char *const *vert, *const *frag, *const *comp;
         GLuint *out;
-    } build[5] = {{"#define H_ACCESS\n", NULL, NULL, comp, &p.coeffs},
-                  {"#define SAMPLES_ACCESS\n", vert, cast, NULL, &p.raycast},
+    } build[6] = {{"#define H_ACCESS\n", NULL, NULL, comp, &p.coeffs},
+                  {"", vert, cast, NULL, &p.raycast},
                   {"#define EDGES_ACCESS\n", NULL, NULL, edges, &p.edges},
+                  {"#define SAMPLES_ACCESS\n", NULL, NULL, aa, &p.aa},
                   {"", NULL, NULL, blend, &p.blend},
                   {"", NULL, NULL, patch, &p.patch}};
     as_status st = AS_OK;
-    for (int i = 0; i < 5 && st == AS_OK; i++) {
+    for (int i = 0; i < 6 && st == AS_OK; i++) {
         char all[1600];
         int cached = 0;
         snprintf(all, sizeof all, "%s%s", defs, build[i].extra);
@@ -504,40 +523,11 @@ static void dispatch_2d(as_gl *gl, size_t total)
     gl->DispatchCompute(gx, (GLuint)((groups + gx - 1) / gx), 1);
 }
 
-/* Pass 3b: the silhouette samples, traced by the ray-casting program
- * with one fragment per sample (glsl/raycast.frag.glsl). Drawn into the
- * same framebuffer with the same state as pass 2, so llvmpipe reuses the
- * code it generated there; the fragments write samples[] and are
- * discarded. A draw covers at most width x height samples. */
-static void trace_samples(as_renderer *r, const program_set *p, int n)
-{
-    as_gl *gl = &r->gl;
-    int w = r->fr.width, h = r->fr.height, band = h >= 4 ? 4 : 1;
-    int fill = h - h % band; /* rows of whole bands */
-    gl->BindVertexArray(r->vao);
-    gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo);
-    gl->UseProgram(p->raycast);
-    gl->Uniform1i(0, 0); /* no iteration count */
-    gl->Uniform1i(1, 0); /* no uncertain list  */
-    gl->Uniform1i(2, n);
-    gl->Uniform1i(4, band);
-    for (int base = 0; base < n; base += w * fill) {
-        int bands = (n - base + band * w - 1) / (band * w);
-        int rows = AS_MIN(fill, band * bands);
-        gl->Uniform1i(3, base);
-        gl->Viewport(0, 0, w, rows);
-        gl->DrawArrays(GL_TRIANGLES, 0, 3);
-    }
-    gl->Viewport(0, 0, w, h);
-    gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
-    gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-}
-
 /* Pass 3: count the flagged pixels and list the silhouette ones; with
- * antialiasing supersample them (trace_samples) and blend the samples over
+ * antialiasing supersample them, slab by slab, and blend the samples over
  * the colour image. Returns the counts (listed, flagged). */
-static void finish_pixels(as_renderer *r, const program_set *p, int aa,
-                          GLuint counts[3])
+static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
+                          int aa, GLuint counts[3])
 {
     as_gl *gl = &r->gl;
     static const GLuint zero[4];
@@ -563,7 +553,12 @@ static void finish_pixels(as_renderer *r, const program_set *p, int aa,
     scratch(r, AS_BIND_SAMPLES, (size_t)counts[0] * 4 * 4 * sizeof(float));
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_SAMPLES,
                        r->buf[AS_BIND_SAMPLES]);
-    trace_samples(r, p, 4 * (int)counts[0]);
+    gl->UseProgram(p->aa);
+    for (int k = 0; k < slabs; k++) {
+        gl->Uniform1i(0, k);
+        dispatch_2d(gl, (size_t)counts[0] * 4);
+        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+    }
     gl->BindImageTexture(AS_UNIT_COLOR_IMAGE, r->tex_color, 0, GL_FALSE, 0, GL_WRITE_ONLY,
                          GL_RGBA8);
     gl->UseProgram(p->blend);
@@ -632,6 +627,90 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     return check_gl(r, "tracing uncertain pixels again");
 }
 
+/* Side of the ray pass's pixel blocks. */
+#define PIXEL_BLOCK 8
+
+/* Whether a pixel block meets an active tile of the plan. */
+static int block_in_tiles(const as_plan *pl, int i, int j)
+{
+    int tx0 = i * PIXEL_BLOCK / pl->tw, ty0 = j * PIXEL_BLOCK / pl->th;
+    int tx1 = AS_MIN(((i + 1) * PIXEL_BLOCK - 1) / pl->tw, pl->tx - 1);
+    int ty1 = AS_MIN(((j + 1) * PIXEL_BLOCK - 1) / pl->th, pl->ty - 1);
+    for (int ty = ty0; ty <= ty1; ty++)
+        for (int tx = tx0; tx <= tx1; tx++)
+            if (pl->tile_slot[(size_t)ty * pl->tx + tx] >= 0)
+                return 1;
+    return 0;
+}
+
+/* Mark the pixel blocks of active tiles that some kept octree cell's image
+ * rectangle (widened by a pixel) meets: the surface lies in those cells,
+ * so every other pixel's ray misses (docs/DESIGN.md, "The ray pass on
+ * llvmpipe"). Without an octree every block of an active tile is marked. */
+static void mark_blocks(as_renderer *r, const as_plan *pl,
+                        const as_octree *o, int bx, int by)
+{
+    memset(r->blocks, !o, (size_t)bx * by);
+    for (int c = 0; o && c < o->ncells; c++) {
+        double rect[4], wlo, whi;
+        as__cell_footprint(&r->fr, o->cells + 6 * c, rect, &wlo, &whi);
+        /* fmax/fmin also map an unbounded (or NaN) side to the image's */
+        double x0 = fmax(floor((rect[0] - 1) / PIXEL_BLOCK), 0);
+        double x1 = fmin(floor((rect[1] + 1) / PIXEL_BLOCK), bx - 1);
+        double y0 = fmax(floor((rect[2] - 1) / PIXEL_BLOCK), 0);
+        double y1 = fmin(floor((rect[3] + 1) / PIXEL_BLOCK), by - 1);
+        for (int j = (int)y0; j <= y1; j++)
+            for (int i = (int)x0; i <= x1; i++)
+                r->blocks[(size_t)j * bx + i] = 1;
+    }
+    for (int j = 0; j < by; j++)
+        for (int i = 0; i < bx; i++)
+            if (r->blocks[(size_t)j * bx + i] && !block_in_tiles(pl, i, j))
+                r->blocks[(size_t)j * bx + i] = 0;
+}
+
+/* The ray pass's triangles into r->vbo: two per run of marked blocks in a
+ * row, in normalised device coordinates. o: the frame's octree, NULL for
+ * none; pl: the frame's plan. Returns the vertex count (0 on running out of memory: *st). */
+static int live_blocks(as_renderer *r, const as_plan *pl,
+                       const as_octree *o, as_status *st)
+{
+    int w = r->fr.width, h = r->fr.height;
+    int bx = (w + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
+    int by = (h + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
+    size_t nb = (size_t)bx * by;
+    *st = AS_OK;
+    if (!as__grow((void **)&r->blocks, &r->blocks_cap, nb) ||
+        !as__grow((void **)&r->quads, &r->quads_cap,
+                  nb * 12 * sizeof *r->quads)) {
+        *st = as__fail(AS_ERR_NOMEM, "out of memory for %zu pixel blocks",
+                       nb);
+        return 0;
+    }
+    mark_blocks(r, pl, o, bx, by);
+    int nv = 0;
+    for (int j = 0; j < by; j++)
+        for (int i = 0; i < bx; i++) {
+            if (!r->blocks[(size_t)j * bx + i])
+                continue;
+            int e = i;
+            while (e + 1 < bx && r->blocks[(size_t)j * bx + e + 1])
+                e++;
+            float x0 = 2.0f * i * PIXEL_BLOCK / w - 1;
+            float x1 = 2.0f * AS_MIN((e + 1) * PIXEL_BLOCK, w) / w - 1;
+            float y0 = 2.0f * j * PIXEL_BLOCK / h - 1;
+            float y1 = 2.0f * AS_MIN((j + 1) * PIXEL_BLOCK, h) / h - 1;
+            const float v[12] = {x0, y0, x1, y0, x1, y1,
+                                 x0, y0, x1, y1, x0, y1};
+            memcpy(r->quads + 2 * nv, v, sizeof v);
+            nv += 6;
+            i = e;
+        }
+    upload(&r->gl, GL_ARRAY_BUFFER, r->vbo, r->quads,
+           (size_t)nv * 2 * sizeof *r->quads);
+    return nv;
+}
+
 static as_status run_passes(as_renderer *r, const program_set *p,
                             const as_plan *fd, const retrace_in *rin,
                             int aa, as_render_stats *stats, int profile)
@@ -642,8 +721,11 @@ static as_status run_passes(as_renderer *r, const program_set *p,
                        r->buf[AS_BIND_FRAME]);
     for (int b = AS_BIND_FRAME + 1; b < AS_BIND_SAMPLES; b++)
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, (GLuint)b, r->buf[b]);
-    if (fd->nslots > 0 && fd->coeffs != AS_COEFFS_COLUMNS_CPU) {
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_HMAG, r->buf[AS_BIND_HMAG]);
+    if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
+        gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw * (fd->deg + 1) *
                             (as__plan_row_len(fd->deg) / 4));
         gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
@@ -661,7 +743,6 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_UNCERTAIN,
                            r->buf[AS_BIND_UNCERTAIN]);
     }
-    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
     gl->UseProgram(p->raycast);
     static const GLuint zero = 0;
     if (profile) { /* count the root finder's iterations */
@@ -673,8 +754,12 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     }
     gl->Uniform1i(0, profile);
     gl->Uniform1i(1, rin->on);
-    gl->Uniform1i(2, 0); /* pixels, not silhouette samples */
-    gl->DrawArrays(GL_TRIANGLES, 0, 3);
+    /* pixels outside the drawn blocks are misses */
+    static const float miss[4] = {AS_DEPTH_MISS, 0, 0, 0}, far[4] = {3.0e38f};
+    gl->ClearBufferfv(GL_COLOR, 0, r->bg);
+    gl->ClearBufferfv(GL_COLOR, 1, miss);
+    gl->ClearBufferfv(GL_COLOR, 2, far);
+    gl->DrawArrays(GL_TRIANGLES, 0, r->nverts);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     pass_done(r, profile, &t, &stats->t_pass_ms[1]);
     if (profile) {
@@ -694,7 +779,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         t = now_ms();
     if (fd->nslots > 0) {
         GLuint counts[3] = {0, 0, 0};
-        finish_pixels(r, p, aa, counts);
+        finish_pixels(r, p, fd->slabs, aa, counts);
         stats->aa_pixels = aa ? (int)counts[0] : 0;
         stats->nonfinite_pixels = (int)counts[1];
         stats->singular_pixels = p->sing ? (int)counts[2] : 0;
@@ -708,6 +793,13 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     return check_gl(r, "drawing");
 }
 
+/* The size tables' column sums of pass 1 (hmag in glsl/common.glsl). */
+static size_t hmag_bytes(const as_plan *pl)
+{
+    return AS_MAX((size_t)pl->nslots * pl->tw * (pl->deg + 1), 1) *
+           sizeof(float);
+}
+
 /* What the frame keeps in GPU memory: its buffers and the two targets. */
 static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
                         size_t hsize, int aa_pixels)
@@ -715,7 +807,8 @@ static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
     size_t pixels = (size_t)r->fr.width * r->fr.height;
     return sizeof(as_gl_frame) +
            (size_t)pl->nslots * AS_PLAN_SLOT_FLOATS * sizeof(float) +
-           pl->g_bytes + 2 * hsize + (size_t)pl->tx * pl->ty * 4 +
+           pl->g_bytes + 2 * hsize + hmag_bytes(pl) +
+           (size_t)pl->tx * pl->ty * 4 +
            (16 + 4 * pixels) + (size_t)aa_pixels * 4 * 4 * sizeof(float) +
            pixels * (4 + 4);
 }
@@ -780,10 +873,15 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, hsize);
         scratch(r, AS_BIND_HU, hsize);
     }
+    scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
     upload(&r->gl, ssbo, r->buf[AS_BIND_TILESLOT], pl->tile_slot,
            (size_t)pl->tx * pl->ty * sizeof(int32_t));
     scratch(r, AS_BIND_EDGES, 16 + 4 * (size_t)r->fr.width * r->fr.height);
-    if ((st = check_gl(r, "upload")) != AS_OK)
+    memcpy(r->bg, frame.col_bg, sizeof r->bg);
+    int octree = o->singularities == AS_SING_OFF && pl->oct_built &&
+                 pl->oct.valid;
+    r->nverts = live_blocks(r, pl, octree ? &pl->oct : NULL, &st);
+    if (st != AS_OK || (st = check_gl(r, "upload")) != AS_OK)
         return st;
     double t3 = now_ms();
     stats->t_upload_ms = t3 - t2;

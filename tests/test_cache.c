@@ -14,7 +14,7 @@
 
 /* Programs per frame: column tables, ray pass, silhouette list,
  * antialiasing, blend, and the patch of pixels traced again. */
-#define NPROG 5
+#define NPROG 6
 
 typedef struct fixture {
     char dir[64];
