@@ -62,7 +62,9 @@ REAL trace_slab(ivec2 pix, int slot, out Ray r, out bool uncertain,
     REAL near;
     bool lost;
     REAL t = tile_root(r.c, ta, tb, near, lost, iters);
-    uncertain = ray_uncertain(slot, col, r.bv, near, lost);
+    uncertain = list_uncertain &&
+        ray_uncertain(slot, col, r.bv, r.c, ta, tb, t, near, lost,
+                      s.info.y - s.info.x);
 #if SING
 #if FULL_PIXEL
     REAL cu[N] = r.cu;
