@@ -23,11 +23,44 @@ layout(std430, binding = AS_BIND_UNCERTAIN) buffer Uncertain {
 };
 layout(location = 1) uniform bool list_uncertain;
 
+// Preconditioning (root_near in roots.glsl): a coarse pass first traces
+// every coarse-th pixel each way (coarse > 0: this is that pass, drawn
+// into a target of about 1/coarse² the size); the full pass then starts
+// each ray from the depths of the four coarse pixels around it (precond:
+// their stride, 0 for none).
+layout(location = 3) uniform int coarse;
+layout(location = 4) uniform int precond;
+layout(binding = AS_UNIT_COARSE_TEX) uniform sampler2D coarse_depth;
+
+// The depth w of the first hit near pix: the bilinear interpolation of
+// the four coarse pixels around it where all four hit, as [w, w]; x > y
+// where any missed (near a silhouette the start is poor and the ray often
+// misses: Newton's steps there only cost).
+vec2 coarse_hint(ivec2 pix)
+{
+    if (precond <= 0)
+        return vec2(1.0, 0.0);
+    ivec2 q = pix / precond, qmax = textureSize(coarse_depth, 0) - 1;
+    vec2 f = vec2(pix - q * precond) / float(precond);
+    float sum = 0.0;
+    for (int k = 0; k < 4; k++) {
+        ivec2 o = ivec2(k & 1, k >> 1);
+        float w = texelFetch(coarse_depth, min(q + o, qmax), 0).r;
+        if (!(w >= 0.0 && w <= 1.0))
+            return vec2(1.0, 0.0);
+        vec2 d = mix(1.0 - f, f, vec2(o)); // bilinear weights
+        sum += d.x * d.y * w;
+    }
+    return vec2(sum);
+}
+
 // Trace pixel pix through one slab; true on a hit. uncertain: see
 // tile_root. With SING, add the slab's measure to the ray's (sing_slab in
-// trace.glsl); iters gains the root finder's iterations.
-bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
-               out bool uncertain, inout float sing, inout int iters)
+// trace.glsl); iters gains the root finder's iterations. hint: see
+// coarse_hint.
+bool cast_slab(ivec2 pix, int slot, vec2 hint, out vec4 color,
+               out float depth, out bool uncertain, inout float sing,
+               inout int iters)
 {
     uncertain = false;
     Slot s = slots[slot];
@@ -50,7 +83,8 @@ bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
 #endif
     REAL near;
     bool lost;
-    REAL t = tile_root(c, ta, tb, near, lost, iters);
+    REAL t = tile_root_near(c, ta, tb, (hint - s.info.x) / (s.info.y - s.info.x),
+                            near, lost, iters);
     // the bound is at most POLY_ERR: its sum only where that is in doubt
     uncertain = lost || (near < POLY_ERR &&
         near < poly_err(slot, REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bv));
@@ -95,6 +129,9 @@ bool cast_slab(ivec2 pix, int slot, out vec4 color, out float depth,
 void main()
 {
     ivec2 pix = ivec2(gl_FragCoord.xy);
+    if (coarse > 0)
+        pix = min(pix * coarse, dims.xy - 1);
+    vec2 hint = coarse_hint(pix);
     ivec2 tile = pix / dims.zw;
     int first = tile_slot[tile.y * grid.x + tile.x], iters = 0;
     out_color = col_bg;
@@ -110,7 +147,8 @@ void main()
         vec4 color;
         float depth;
         bool unc;
-        bool hit = cast_slab(pix, first + k, color, depth, unc, sing, iters);
+        bool hit = cast_slab(pix, first + k, hint, color, depth, unc,
+                             sing, iters);
         any_uncertain = any_uncertain || unc;
         if (hit) {
             out_color = color;

@@ -12,6 +12,8 @@
 #define EPS 1.2e-7
 #endif
 #define BEZ_MAXIT 40
+// Preconditioning: Newton steps from the neighbouring rays' root.
+#define PRE_NEWTON 4
 
 // The same polynomial on [a, b] (0 <= a < b).
 void bern_restrict(REAL c[N], REAL a, REAL b, out REAL o[N])
@@ -334,15 +336,33 @@ REAL root_search(REAL p[N], bool derivative, bool mult, out int status,
 // a root of multiplicity m, the root of the (m-1)-th derivative there,
 // accepted if c vanishes at it; failing that, the plain iteration. They
 // run from one loop so that each search and check is compiled once (every
-// call is inlined: three call sites cost three copies of the code).
+// call is inlined: three call sites cost three copies of the code). The
+// plain iteration starts at r0, the derivative's root where c did not
+// vanish (the bottom of a dip), else the left end of the suspected
+// cluster, whichever c has no sign change left of (no root there): most
+// suspicions come from rays that pass close to the surface and miss it,
+// and searching their whole [0, 1] again cost knot insertion most of its
+// iterations (docs/DESIGN.md, "Root finder").
 REAL root_first(REAL c[N], out int iters, out bool uncertain)
 {
     int status, m;
-    REAL lo, hi, x = -1.0, plo = 0.0, phi = 1.0;
+    REAL lo, hi, x = -1.0, plo = 0.0, phi = 1.0, r0 = 0.0;
     REAL p[N] = c;
     iters = 0;
     uncertain = false;
     for (int attempt = 0; attempt < 3; attempt++) {
+        for (int j = 0; attempt == 2 && j < 2 && r0 == 0.0; j++) {
+            REAL s = j == 0 ? x : plo, l[N] = c;
+            if (!(s > 0.0 && s < 1.0))
+                continue;
+            bern_left(l, s);
+            iters++;
+            if (!has_sign_change(l)) {
+                r0 = s;
+                p = c;
+                bern_right(p, r0);
+            }
+        }
         REAL t = root_search(p, attempt == 1, attempt == 0, status, lo, hi,
                              m, iters);
         REAL k = 64.0; // a search out of steps: x only if c vanishes there
@@ -354,7 +374,7 @@ REAL root_first(REAL c[N], out int iters, out bool uncertain)
             x = plo + t * (phi - plo);
             k = 8.0;
         } else {
-            x = t;
+            x = t < 0.0 ? t : r0 + t * (1.0 - r0);
             if (attempt == 0 && status == R_MULTIPLE) {
                 plo = lo;
                 phi = hi;
@@ -378,4 +398,56 @@ REAL root_first(REAL c[N], out int iters, out bool uncertain)
         p = c;
     }
     return x;
+}
+
+// Preconditioning (docs/DESIGN.md, "Root finder"): Newton's iteration
+// from x, the neighbouring rays' first root; the root it reaches within
+// PRE_NEWTON steps (a step below TOL, as knot insertion accepts its
+// iterates), or -1 (it left [0, 1], or crawled: a multiple root, a
+// tangency).
+REAL newton_from(REAL c[N], REAL x, inout int iters)
+{
+    for (int k = 0; k < PRE_NEWTON; k++) {
+        REAL f, df;
+        bern_eval2(c, x, f, df);
+        iters++;
+        REAL s = f / df;
+        x -= s;
+        if (!(x >= 0.0 && x <= 1.0))
+            return -1.0;
+        if (abs(s) <= TOL)
+            return x;
+    }
+    return -1.0;
+}
+
+// The first root of c, starting from h = [h0, h1], the roots of the
+// neighbouring rays from the coarse pass in c's coordinates (h0 > h1:
+// none). Newton from h0 proposes r; splitting at q = r - 4 TOL (d knots
+// inserted at q, which never changes the polynomial) proves it the first
+// root when c has no sign change on [0, q]. Otherwise the root finder
+// searches [0, q], and r stands if that holds no root. So the first root
+// is never skipped. One call site of root_first (each call is inlined).
+REAL root_near(REAL c[N], vec2 h, out int iters, out bool uncertain)
+{
+    REAL piece[N] = c, r = -1.0, q = 1.0;
+    iters = 0;
+    uncertain = false;
+    if (h.x <= h.y && h.x >= 0.0 && h.x <= 1.0)
+        r = newton_from(c, REAL(h.x), iters);
+    if (r >= 0.0) {
+        q = r - 4.0 * TOL;
+        if (q <= 0.0)
+            return r;
+        bern_left(piece, q);
+        iters++;
+        if (!has_sign_change(piece))
+            return r;
+    }
+    int it;
+    REAL t = root_first(piece, it, uncertain);
+    iters += it;
+    if (t >= 0.0)
+        return r >= 0.0 ? q * t : t;
+    return uncertain ? -1.0 : r;
 }

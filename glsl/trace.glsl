@@ -104,8 +104,10 @@ REAL min_abs(REAL c[N], int kmax)
 // near-node, or a sign change made by rounding); the answer is uncertain
 // when near is within the rounding bound (poly_err). lost: the root
 // finder ran out of steps. Adds the root finder's iterations to iters.
-REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
-               inout int iters)
+// hint: the neighbouring rays' roots, [min, max] in slab coordinates (see
+// root_near; x > y: none).
+REAL tile_root_near(REAL c[N], REAL ta, REAL tb, vec2 hint, out REAL near,
+                    out bool lost, inout int iters)
 {
     lost = false;
     if (!has_sign_change(c)) {
@@ -115,7 +117,8 @@ REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
     REAL cr[N];
     bern_restrict(c, ta, tb, cr);
     int it;
-    REAL t = root_first(cr, it, lost);
+    vec2 h = vec2((REAL(hint.x) - ta) / (tb - ta), (REAL(hint.y) - ta) / (tb - ta));
+    REAL t = root_near(cr, h, it, lost);
     iters += it;
     if (t < 0.0) {
         near = min_abs(cr, N);
@@ -125,6 +128,12 @@ REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
     bern_left(cl, t);
     near = min_abs(cl, DEG);
     return ta + t * (tb - ta);
+}
+
+REAL tile_root(REAL c[N], REAL ta, REAL tb, out REAL near, out bool lost,
+               inout int iters)
+{
+    return tile_root_near(c, ta, tb, vec2(1.0, 0.0), near, lost, iters);
 }
 
 // The Jacobian J of the tile's map at tile coordinates (u, v, t) of pixel

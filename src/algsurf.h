@@ -467,6 +467,17 @@ typedef enum as_singularities {
     AS_SING_MARK       /* flag them and draw them in the highlight colour  */
 } as_singularities;
 
+/* Preconditioning of the ray pass (docs/DESIGN.md, "Root finder"): a
+ * coarse pass traces every 4th pixel each way first, and each ray then
+ * starts its root finder next to its neighbours' roots (never skipping an
+ * earlier one). */
+typedef enum as_precondition {
+    AS_PRECOND_AUTO = 0, /* the default of the root finder: on for knot,
+                            off for bezier (where it measured a loss)     */
+    AS_PRECOND_ON,
+    AS_PRECOND_OFF
+} as_precondition;
+
 typedef struct as_render_opts {
     as_precision precision;
     as_root_method method;
@@ -480,6 +491,7 @@ typedef struct as_render_opts {
     as_singularities singularities;
     int kernels;            /* an as_kernel_style: how the kernels are
                                written                                     */
+    as_precondition precondition;
 } as_render_opts;
 
 typedef struct as_render_stats {

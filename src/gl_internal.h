@@ -120,6 +120,7 @@ enum {
     AS_BIND_UNCERTAIN, AS_BIND_GMAG, AS_NBIND
 };
 enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
+       AS_UNIT_COARSE_TEX = 3,
        AS_UNIT_DEPTH_IMAGE = 1 };
 
 /* Every value a shader shares with C, under the same name: each becomes a
@@ -134,7 +135,7 @@ enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
     X(AS_BIND_HU) X(AS_BIND_TILESLOT) X(AS_BIND_EDGES) X(AS_BIND_SAMPLES)     \
     X(AS_BIND_ITERS) X(AS_BIND_UNCERTAIN) X(AS_BIND_GMAG)                     \
     X(AS_UNIT_COLOR_IMAGE) X(AS_UNIT_DEPTH_TEX) X(AS_UNIT_SING_TEX)           \
-    X(AS_UNIT_DEPTH_IMAGE)
+    X(AS_UNIT_COARSE_TEX) X(AS_UNIT_DEPTH_IMAGE)
 
 /* The AS_GLSL_SHARED lines into buf; the length written (as snprintf). */
 int as__glsl_shared_defines(char *buf, size_t size);

@@ -44,6 +44,8 @@ struct as_renderer {
     program_set progs[MAX_PROGRAMS];
     int nprogs;
     GLuint buf[AS_NBIND], vao, fbo, tex_color, tex_depth, tex_sing;
+    GLuint fbo_coarse, tex_coarse; /* preconditioning: the coarse depths   */
+    int coarse_w, coarse_h;
     as_singularities sing;  /* the last frame's singularity detection     */
     int fb_w, fb_h;
     as_frustum fr;
@@ -169,6 +171,7 @@ static as_status setup_gl(as_renderer *r)
     gl->GenBuffers(AS_NBIND, r->buf);
     gl->GenVertexArrays(1, &r->vao);
     gl->GenFramebuffers(1, &r->fbo);
+    gl->GenFramebuffers(1, &r->fbo_coarse);
     return check_gl(r, "set-up");
 }
 
@@ -222,6 +225,10 @@ static void free_targets(as_renderer *r)
         r->gl.DeleteTextures(3, tex);
     r->tex_color = r->tex_depth = r->tex_sing = 0;
     r->fb_w = r->fb_h = 0;
+    if (r->tex_coarse)
+        r->gl.DeleteTextures(1, &r->tex_coarse);
+    r->tex_coarse = 0;
+    r->coarse_w = r->coarse_h = 0;
 }
 
 static void delete_programs(as_gl *gl, program_set *p)
@@ -248,6 +255,8 @@ void as_renderer_destroy(as_renderer *r)
             r->gl.DeleteVertexArrays(1, &r->vao);
         if (r->fbo)
             r->gl.DeleteFramebuffers(1, &r->fbo);
+        if (r->fbo_coarse)
+            r->gl.DeleteFramebuffers(1, &r->fbo_coarse);
     }
     if (r->ctx)
         r->ctx->destroy(r->ctx);
@@ -465,6 +474,63 @@ static as_status ensure_targets(as_renderer *r, int w, int h)
     return check_gl(r, "framebuffer set-up");
 }
 
+/* Preconditioning: every PRECOND_STRIDE-th pixel each way is traced
+ * first, into one R32F target of depths (the ray pass's output 1). */
+#define PRECOND_STRIDE 4
+
+static as_status ensure_coarse(as_renderer *r)
+{
+    int w = (r->fr.width - 1) / PRECOND_STRIDE + 1,
+        h = (r->fr.height - 1) / PRECOND_STRIDE + 1;
+    if (r->coarse_w == w && r->coarse_h == h)
+        return AS_OK;
+    as_gl *gl = &r->gl;
+    if (r->tex_coarse)
+        gl->DeleteTextures(1, &r->tex_coarse);
+    gl->GenTextures(1, &r->tex_coarse);
+    gl->BindTexture(GL_TEXTURE_2D, r->tex_coarse);
+    gl->TexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, w, h);
+    gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo_coarse);
+    gl->FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1,
+                             GL_TEXTURE_2D, r->tex_coarse, 0);
+    GLenum bufs[2] = {GL_NONE, GL_COLOR_ATTACHMENT1}; /* colour dropped */
+    gl->DrawBuffers(2, bufs);
+    GLenum status = gl->CheckFramebufferStatus(GL_FRAMEBUFFER);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
+    if (status != GL_FRAMEBUFFER_COMPLETE)
+        return as__fail(AS_ERR_GL, "%dx%d coarse target incomplete (0x%x)",
+                        w, h, status);
+    r->coarse_w = w;
+    r->coarse_h = h;
+    return check_gl(r, "coarse target set-up");
+}
+
+/* The coarse pass of preconditioning: the ray pass at every
+ * PRECOND_STRIDE-th pixel, its depths kept for the full pass (bound to
+ * AS_UNIT_COARSE_TEX). Its iterations count with the full pass's. */
+static void coarse_pass(as_renderer *r, int profile)
+{
+    as_gl *gl = &r->gl;
+    gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_COARSE_TEX);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo_coarse);
+    gl->Viewport(0, 0, r->coarse_w, r->coarse_h);
+    gl->Uniform1i(0, profile);
+    gl->Uniform1i(1, 0);
+    gl->Uniform1i(3, PRECOND_STRIDE);
+    gl->Uniform1i(4, 0);
+    gl->DrawArrays(GL_TRIANGLES, 0, 3);
+    gl->BindTexture(GL_TEXTURE_2D, r->tex_coarse);
+    gl->ActiveTexture(GL_TEXTURE0);
+    gl->Viewport(0, 0, r->fr.width, r->fr.height);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo);
+    gl->Uniform1i(3, 0);
+    gl->Uniform1i(4, PRECOND_STRIDE);
+}
+
 /* A buffer only the GPU writes: (re)allocated when it must grow. */
 static void scratch(as_renderer *r, int b, size_t size)
 {
@@ -613,7 +679,8 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
 
 static as_status run_passes(as_renderer *r, const program_set *p,
                             const as_plan *fd, const retrace_in *rin,
-                            int aa, as_render_stats *stats, int profile)
+                            int aa, int precond, as_render_stats *stats,
+                            int profile)
 {
     as_gl *gl = &r->gl;
     double t = now_ms();
@@ -650,10 +717,19 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_ITERS,
                            r->buf[AS_BIND_ITERS]);
     }
+    gl->Uniform1i(3, 0);
+    gl->Uniform1i(4, 0);
+    if (precond)
+        coarse_pass(r, profile);
     gl->Uniform1i(0, profile);
     gl->Uniform1i(1, rin->on);
     gl->DrawArrays(GL_TRIANGLES, 0, 3);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
+    if (precond) {
+        gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_COARSE_TEX);
+        gl->BindTexture(GL_TEXTURE_2D, 0);
+        gl->ActiveTexture(GL_TEXTURE0);
+    }
     pass_done(r, profile, &t, &stats->t_pass_ms[1]);
     if (profile) {
         GLuint total = 0;
@@ -730,13 +806,17 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     stats->t_setup_ms = t1 - t0;
 
     program_set *p;
+    int precond = o->precondition == AS_PRECOND_AUTO
+                      ? o->method == AS_ROOT_KNOT
+                      : o->precondition == AS_PRECOND_ON;
     int rolled = o->kernels == AS_KERNELS_AUTO
                      ? as__kernels_rolled(pl->deg)
                      : o->kernels == AS_KERNELS_ROLLED;
     if ((st = get_programs(r, pl->deg, pl->precision, o->method,
                            o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
                            (int)o->singularities, &p, stats)) != AS_OK ||
-        (st = ensure_targets(r, r->fr.width, r->fr.height)) != AS_OK)
+        (st = ensure_targets(r, r->fr.width, r->fr.height)) != AS_OK ||
+        (precond && (st = ensure_coarse(r)) != AS_OK))
         return st;
     double t2 = now_ms();
     as_gl_frame frame;
@@ -768,7 +848,8 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     retrace_in rin = {scene->eq, &clip, &style,
                       pl->precision == AS_PRECISION_FLOAT,
                       o->precision == AS_PRECISION_AUTO};
-    st = run_passes(r, p, pl, &rin, !o->no_antialias, stats, o->profile);
+    st = run_passes(r, p, pl, &rin, !o->no_antialias, precond, stats,
+                    o->profile);
     stats->t_gpu_ms = now_ms() - t3;
     stats->gpu_bytes = gpu_bytes(r, pl, hsize, stats->aa_pixels);
     return st;
@@ -793,6 +874,9 @@ as_status as_renderer_draw(as_renderer *r, const as_scene *scene, int width,
     if ((unsigned)o.singularities > AS_SING_MARK)
         return as__fail(AS_ERR_ARG, "singularities %d: not off, detect or "
                         "mark", (int)o.singularities);
+    if ((unsigned)o.precondition > AS_PRECOND_OFF)
+        return as__fail(AS_ERR_ARG, "precondition %d: not auto, on or off",
+                        (int)o.precondition);
     r->sing = AS_SING_OFF;
     st = draw_frame(r, scene, &o, &stats);
     if (st == AS_OK)

@@ -228,7 +228,8 @@ static const float *reference_depth(int i, const as_scene *s)
 
 static void agree_with_reference_path(as_backend b, as_precision prec,
                                       as_root_method m, as_coeff_path path,
-                                      int max_degree, double tol)
+                                      as_precondition pc, int max_degree,
+                                      double tol)
 {
     as_renderer *r = open_renderer(b);
     int w = REF_SIZE, h = REF_SIZE;
@@ -240,12 +241,14 @@ static void agree_with_reference_path(as_backend b, as_precision prec,
         as_scene s;
         tu_load_surface(&s, gallery[i].file);
         as_render_opts o = {.precision = prec, .method = m, .coeffs = path,
-                            .no_antialias = 1};
+                            .no_antialias = 1, .precondition = pc};
         render(r, &s, &o, w, h, NULL, gpu);
         const float *ref = reference_depth(i, &s);
         agreement a = compare(gpu, ref, w, h, tol);
-        printf("    %-15s hit/miss %.4f%%, |dw| <= %.0e on %.4f%% of hits\n",
-               gallery[i].file, 100 * a.hitmiss, tol, 100 * a.depth);
+        printf("    %-15s %s, hit/miss %.4f%%, |dw| <= %.0e on %.4f%% of hits\n",
+               gallery[i].file,
+               pc == AS_PRECOND_ON ? "preconditioned" : "plain",
+               100 * a.hitmiss, tol, 100 * a.depth);
         assert_true(a.hits > 500); /* the surface is in view */
         if (a.hitmiss < 0.999 || a.depth < 0.999)
             fail_msg("%s: agreement below 99.9%%", gallery[i].file);
@@ -255,11 +258,13 @@ static void agree_with_reference_path(as_backend b, as_precision prec,
     as_renderer_destroy(r);
 }
 
+/* Without and with preconditioning. */
 static void agree_with_reference(as_backend b, as_precision prec,
                                  as_root_method m, int max_degree, double tol)
 {
-    agree_with_reference_path(b, prec, m, AS_COEFFS_COLUMNS_GPU, max_degree,
-                              tol);
+    for (int pc = AS_PRECOND_ON; pc <= AS_PRECOND_OFF; pc++)
+        agree_with_reference_path(b, prec, m, AS_COEFFS_COLUMNS_GPU,
+                                  (as_precondition)pc, max_degree, tol);
 }
 
 /* Float alone to degree 16; the default (float with the uncertain pixels
@@ -279,7 +284,9 @@ static void test_reference_float_osmesa(void **state)
     (void)state;
     TU_NEEDS_GL();
     agree_with_reference(AS_BACKEND_OSMESA, AS_PRECISION_FLOAT,
-                         AS_ROOT_BEZIER, 12, 1e-4);
+                         AS_ROOT_BEZIER, 16, 1e-4);
+    agree_with_reference(AS_BACKEND_OSMESA, AS_PRECISION_AUTO,
+                         AS_ROOT_BEZIER, 20, 1e-4);
 }
 
 static void test_reference_double(void **state)
@@ -347,6 +354,61 @@ static void test_iteration_count(void **state)
     as_renderer_destroy(r);
 }
 
+/* Preconditioning starts each ray at its neighbours' first root; it must
+ * never make a ray hit another sheet. Off silhouettes (of the reference),
+ * every pixel where the preconditioned frame is off the double reference
+ * by more than 1e-3 in w (a miss for a hit, another sheet, a hit for a
+ * miss) must be off the same way without preconditioning, for both root
+ * finders on every gallery surface to degree 20 (the default precision). */
+static void test_precondition_sheets(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    int w = REF_SIZE, h = REF_SIZE;
+    float *d[2];
+    for (int k = 0; k < 2; k++)
+        assert_non_null(d[k] = malloc((size_t)w * h * sizeof(float)));
+    for (int i = 0; i < NGALLERY; i++)
+        for (int m = 0; m < 2 && gallery[i].degree <= 20; m++) {
+            as_scene s;
+            tu_load_surface(&s, gallery[i].file);
+            for (int k = 0; k < 2; k++) {
+                as_render_opts o = {.method = (as_root_method)m,
+                                    .no_antialias = 1,
+                                    .precondition = k ? AS_PRECOND_ON
+                                                      : AS_PRECOND_OFF};
+                render(r, &s, &o, w, h, NULL, d[k]);
+            }
+            const float *ref = reference_depth(i, &s);
+            int wrong[2] = {0, 0}, new_wrong = 0;
+            for (int q = 0; q < h; q++)
+                for (int p = 0; p < w; p++) {
+                    if (near_silhouette(ref, w, h, p, q))
+                        continue;
+                    float b = ref[q * w + p];
+                    int off[2];
+                    for (int k = 0; k < 2; k++) {
+                        float a = d[k][q * w + p];
+                        off[k] = (a >= 0) != (b >= 0) ||
+                                 (b >= 0 && fabsf(a - b) > 1e-3f);
+                        wrong[k] += off[k];
+                    }
+                    new_wrong += off[1] && !off[0];
+                }
+            printf("    %-15s %-6s pixels off the reference: %d plain, %d "
+                   "preconditioned, %d of them new\n", gallery[i].file,
+                   m ? "knot" : "bezier", wrong[0], wrong[1], new_wrong);
+            if (new_wrong)
+                fail_msg("%s: preconditioning changed the sheet of %d pixels",
+                         gallery[i].file, new_wrong);
+            as_scene_free(&s);
+        }
+    for (int k = 0; k < 2; k++)
+        free(d[k]);
+    as_renderer_destroy(r);
+}
+
 /* The ray coefficients computed on the CPU, or in full per pixel, give the
  * same surfaces. */
 static void test_coefficient_paths(void **state)
@@ -354,9 +416,11 @@ static void test_coefficient_paths(void **state)
     (void)state;
     TU_NEEDS_GL();
     agree_with_reference_path(AS_BACKEND_EGL_SURFACELESS, AS_PRECISION_FLOAT,
-                              AS_ROOT_BEZIER, AS_COEFFS_COLUMNS_CPU, 10, 1e-4);
+                              AS_ROOT_BEZIER, AS_COEFFS_COLUMNS_CPU,
+                              AS_PRECOND_AUTO, 10, 1e-4);
     agree_with_reference_path(AS_BACKEND_EGL_SURFACELESS, AS_PRECISION_FLOAT,
-                              AS_ROOT_BEZIER, AS_COEFFS_FULL_PIXEL, 8, 1e-4);
+                              AS_ROOT_BEZIER, AS_COEFFS_FULL_PIXEL,
+                              AS_PRECOND_AUTO, 8, 1e-4);
 }
 
 /* Uncertain pixels: drawn in float, the Chmutov surface of degree 16 in
@@ -693,6 +757,7 @@ int main(void)
         cmocka_unit_test(test_reference_knot_egl),
         cmocka_unit_test(test_reference_knot_osmesa),
         cmocka_unit_test(test_iteration_count),
+        cmocka_unit_test(test_precondition_sheets),
         cmocka_unit_test(test_coefficient_paths),
         cmocka_unit_test(test_precision_auto),
         cmocka_unit_test(test_default_clip_egl),

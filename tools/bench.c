@@ -271,35 +271,45 @@ static int parse_args(int argc, char **argv, bench_opts *b)
     return r;
 }
 
-/* Knot insertion against Bezier subdivision: frames as in the main table,
- * then one more with profiling on to count the root finder's iterations
- * in the ray pass (profiling waits for each pass, so it is not timed). */
+/* Knot insertion against Bezier subdivision, each without and with
+ * preconditioning, their frames interleaved (the load of a shared machine
+ * then falls on both alike); then one more frame each with profiling on
+ * to count the root finder's iterations in the ray pass, the coarse
+ * pass's included (profiling waits for each pass, so it is not timed).
+ * ms and it: [0] without, [1] with. */
 static int root_case(as_renderer *r, const char *file, as_root_method m,
-                     const bench_opts *b, double *ms)
+                     const bench_opts *b, double ms[2], double it[2])
 {
     int frames = b->quick ? 2 : b->frames;
     as_scene s;
     as_camera base;
     if (load_case(file, &s, &base))
         return EXIT_INPUT;
-    double *total = calloc((size_t)frames, sizeof *total);
-    as_render_opts o = {.method = m, .slabs = b->slabs, .tiles = b->tiles};
-    as_render_stats st;
-    int rc = 0;
+    double *total = calloc(2 * (size_t)frames, sizeof *total);
+    int rc = total ? 0 : cli_fail(EXIT_RENDER, "out of memory");
     for (int f = -2; f <= frames && !rc; f++) {
         turn(&base, 0.5 * (f + 2), &s.camera);
-        o.profile = f == frames;
-        double t0 = now_ms();
-        if (as_renderer_draw(r, &s, 512, 512, &o, &st) != AS_OK)
-            rc = cli_fail(EXIT_RENDER, "%s: %s", file, as_error_message());
-        else if (f >= 0 && f < frames)
-            total[f] = now_ms() - t0;
+        for (int k = 0; k < 2 && !rc; k++) {
+            as_render_opts o = {.method = m, .slabs = b->slabs,
+                                .tiles = b->tiles, .profile = f == frames,
+                                .precondition = k ? AS_PRECOND_ON
+                                                  : AS_PRECOND_OFF};
+            as_render_stats st;
+            double t0 = now_ms();
+            if (as_renderer_draw(r, &s, 512, 512, &o, &st) != AS_OK)
+                rc = cli_fail(EXIT_RENDER, "%s: %s", file,
+                              as_error_message());
+            else if (f >= 0 && f < frames)
+                total[k * frames + f] = now_ms() - t0;
+            it[k] = st.iterations_per_pixel;
+        }
     }
     if (!rc) {
-        *ms = cli_median(total, frames);
-        printf("| %-14s | %-6s | %8.1f | %10.2f |", file,
-               m == AS_ROOT_KNOT ? "knot" : "bezier", *ms,
-               st.iterations_per_pixel);
+        for (int k = 0; k < 2; k++)
+            ms[k] = cli_median(total + k * frames, frames);
+        printf("| %-14s | %-6s | %8.1f | %6.2f | %8.1f | %6.2f | %6.2f |",
+               file, m == AS_ROOT_KNOT ? "knot" : "bezier", ms[0], it[0],
+               ms[1], it[1], ms[1] / ms[0]);
     }
     free(total);
     as_scene_free(&s);
@@ -309,20 +319,24 @@ static int root_case(as_renderer *r, const char *file, as_root_method m,
 static int root_table(as_renderer *r, const bench_opts *b)
 {
     static const char *const files[] = {"barth6.surf", "chmutov16.surf"};
-    printf("\nRoot finders, 512x512 with antialiasing: frame ms (median) "
-           "and iterations per pixel of the ray pass\n\n"
-           "| surface        | roots  | frame ms | iter/pixel | knot/bezier |\n"
-           "|----------------|--------|----------|------------|-------------|\n");
+    printf("\nRoot finders, 512x512 with antialiasing: frame ms (median) and "
+           "iterations per pixel of the ray pass, without and with "
+           "preconditioning\n\n"
+           "| surface        | roots  | ms, off  | it/px  | ms, on   | it/px  "
+           "| on/off | knot/bezier, off | knot/bezier, on |\n"
+           "|----------------|--------|----------|--------|----------|--------"
+           "|--------|------------------|-----------------|\n");
     int rc = 0;
     for (int i = 0; i < 2 && !rc; i++) {
         if (b->only && !strstr(files[i], b->only))
             continue;
-        double bez = 0, knot = 0;
-        rc = root_case(r, files[i], AS_ROOT_BEZIER, b, &bez);
+        double bez[2], knot[2], it[2];
+        rc = root_case(r, files[i], AS_ROOT_BEZIER, b, bez, it);
         if (!rc)
-            printf("             |\n");
-        if (!rc && !(rc = root_case(r, files[i], AS_ROOT_KNOT, b, &knot)))
-            printf(" %11.2f |\n", knot / bez);
+            printf("                  |                 |\n");
+        if (!rc && !(rc = root_case(r, files[i], AS_ROOT_KNOT, b, knot, it)))
+            printf(" %16.2f | %15.2f |\n", knot[0] / bez[0],
+                   knot[1] / bez[1]);
         fflush(stdout);
     }
     return rc;

@@ -38,6 +38,9 @@ static const char usage[] =
     "      --tiles K           K x K screen tiles (default: by degree)\n"
     "      --slabs S           depth slabs per tile (default: by degree)\n"
     "      --no-aa             no silhouette antialiasing\n"
+    "      --precondition M    auto (default: on for knot, off for bezier),\n"
+    "                          on or off: trace every 4th pixel first and\n"
+    "                          start each ray at its neighbours' roots\n"
     "      --depth FILE.pfm    per-pixel ray parameter w of the first hit,\n"
     "                          -1 for a miss (docs/FORMAT.md)\n"
     "      --camera-json FILE  the frustum corners and clip region\n"
@@ -60,13 +63,14 @@ static const char usage[] =
     "file could not be written. Outputs are written whole or not at all.\n";
 
 enum { O_TILES = CLI_OPT_FREE, O_SLABS, O_NOAA, O_DEPTH, O_CAM, O_GLSL,
-       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP };
+       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND };
 
 typedef struct options {
     cli_scene_opts sc;
     const char *output, *depth, *camera_json, *glsl_dir, *status_map,
         *singular_map;
     int cpu, exact, debug, stats, no_aa, tiles, slabs, mark_singular;
+    int precond; /* an as_precondition */
     as_backend backend;
 } options;
 
@@ -102,6 +106,11 @@ static int own_option(int c, options *o)
                                 &o->mark_singular);
     }
     case O_SING_MAP: o->singular_map = optarg; return 0;
+    case O_PRECOND: { /* in the order of as_precondition */
+        static const char *const modes[] = {"auto", "on", "off"};
+        return cli_parse_choice("--precondition", optarg, modes, 3,
+                                &o->precond);
+    }
     }
     assert(!"an option in longopts without a case");
     return EXIT_USAGE;
@@ -124,6 +133,7 @@ static int parse_args(int argc, char **argv, options *o)
         {"status-map", required_argument, 0, O_STATUS},
         {"singularities", required_argument, 0, O_SING},
         {"singular-map", required_argument, 0, O_SING_MAP},
+        {"precondition", required_argument, 0, O_PRECOND},
         {0, 0, 0, 0}};
     int c, r;
     opterr = 0;
@@ -361,6 +371,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
     as_render_opts ro = {.precision = o->sc.precision, .method = o->sc.method,
                          .tiles = o->tiles, .slabs = o->slabs,
                          .no_antialias = o->no_aa,
+                         .precondition = (as_precondition)o->precond,
                          .singularities = o->mark_singular ? AS_SING_MARK
                                           : o->singular_map ? AS_SING_DETECT
                                                             : AS_SING_OFF};
