@@ -83,8 +83,9 @@ bool cast_slab(ivec2 pix, int slot, vec2 hint, out vec4 color,
 #endif
     REAL near;
     bool lost;
-    REAL t = tile_root_near(c, ta, tb, (hint - s.info.x) / (s.info.y - s.info.x),
-                            near, lost, iters);
+    REAL t = tile_root_near(c, ta, tb,
+                            (hint - s.info.x) / (s.info.y - s.info.x), near,
+                            lost, iters);
     // the bound is at most POLY_ERR: its sum only where that is in doubt
     uncertain = lost || (near < POLY_ERR &&
         near < poly_err(slot, REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bv));

@@ -401,7 +401,8 @@ REAL root_first(REAL c[N], out int iters, out bool uncertain)
 }
 
 // Preconditioning (docs/DESIGN.md, "Root finder"): Newton's iteration
-// from x, the neighbouring rays' first root; the root it reaches within
+// from x, the neighbouring rays' interpolated first root; the root it
+// reaches within
 // PRE_NEWTON steps (a step below TOL, as knot insertion accepts its
 // iterates), or -1 (it left [0, 1], or crawled: a multiple root, a
 // tangency).
@@ -421,9 +422,9 @@ REAL newton_from(REAL c[N], REAL x, inout int iters)
     return -1.0;
 }
 
-// The first root of c, starting from h = [h0, h1], the roots of the
-// neighbouring rays from the coarse pass in c's coordinates (h0 > h1:
-// none). Newton from h0 proposes r; splitting at q = r - 4 TOL (d knots
+// The first root of c, starting from h = [x, x], the neighbouring rays'
+// interpolated first root from the coarse pass in c's coordinates (h.x >
+// h.y: none). Newton from x proposes r; splitting at q = r - 4 TOL (d knots
 // inserted at q, which never changes the polynomial) proves it the first
 // root when c has no sign change on [0, q]. Otherwise the root finder
 // searches [0, q], and r stands if that holds no root. So the first root

@@ -104,8 +104,8 @@ REAL min_abs(REAL c[N], int kmax)
 // near-node, or a sign change made by rounding); the answer is uncertain
 // when near is within the rounding bound (poly_err). lost: the root
 // finder ran out of steps. Adds the root finder's iterations to iters.
-// hint: the neighbouring rays' roots, [min, max] in slab coordinates (see
-// root_near; x > y: none).
+// hint: the neighbouring rays' interpolated first root as [w, w], in
+// slab coordinates (see root_near; x > y: none).
 REAL tile_root_near(REAL c[N], REAL ta, REAL tb, vec2 hint, out REAL near,
                     out bool lost, inout int iters)
 {
@@ -117,7 +117,8 @@ REAL tile_root_near(REAL c[N], REAL ta, REAL tb, vec2 hint, out REAL near,
     REAL cr[N];
     bern_restrict(c, ta, tb, cr);
     int it;
-    vec2 h = vec2((REAL(hint.x) - ta) / (tb - ta), (REAL(hint.y) - ta) / (tb - ta));
+    vec2 h = vec2((REAL(hint.x) - ta) / (tb - ta),
+                  (REAL(hint.y) - ta) / (tb - ta));
     REAL t = root_near(cr, h, it, lost);
     iters += it;
     if (t < 0.0) {
