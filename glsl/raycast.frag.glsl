@@ -95,7 +95,9 @@ REAL trace_slab(ivec2 pix, int slot, vec2 hint, out Ray r,
     REAL t = tile_root_near(r.c, ta, tb,
                             (hint - s.info.x) / (s.info.y - s.info.x), near,
                             lost, iters);
-    uncertain = ray_uncertain(slot, col, r.bv, near, lost);
+    uncertain = list_uncertain &&
+        ray_uncertain(slot, col, r.bv, r.c, ta, tb, t, near, lost,
+                      s.info.y - s.info.x);
 #if SING
 #if FULL_PIXEL
     REAL cu[N] = r.cu;
