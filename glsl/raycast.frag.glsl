@@ -23,6 +23,37 @@ layout(std430, binding = AS_BIND_UNCERTAIN) buffer Uncertain {
 };
 layout(location = 1) uniform bool list_uncertain;
 
+// Preconditioning (root_near in roots.glsl): a coarse pass first traces
+// every coarse-th pixel each way (coarse > 0: this is that pass, drawn
+// into a target of about 1/coarse² the size); the full pass then starts
+// each ray from the depths of the four coarse pixels around it (precond:
+// their stride, 0 for none).
+layout(location = 3) uniform int coarse;
+layout(location = 4) uniform int precond;
+layout(binding = AS_UNIT_COARSE_TEX) uniform sampler2D coarse_depth;
+
+// The depth w of the first hit near pix: the bilinear interpolation of
+// the four coarse pixels around it where all four hit, as [w, w]; x > y
+// where any missed (near a silhouette the start is poor and the ray often
+// misses: Newton's steps there only cost).
+vec2 coarse_hint(ivec2 pix)
+{
+    if (precond <= 0)
+        return vec2(1.0, 0.0);
+    ivec2 q = pix / precond, qmax = textureSize(coarse_depth, 0) - 1;
+    vec2 f = vec2(pix - q * precond) / float(precond);
+    float sum = 0.0;
+    for (int k = 0; k < 4; k++) {
+        ivec2 o = ivec2(k & 1, k >> 1);
+        float w = texelFetch(coarse_depth, min(q + o, qmax), 0).r;
+        if (!(w >= 0.0 && w <= 1.0))
+            return vec2(1.0, 0.0);
+        vec2 d = mix(1.0 - f, f, vec2(o)); // bilinear weights
+        sum += d.x * d.y * w;
+    }
+    return vec2(sum);
+}
+
 // The ray polynomials of pixel pix in one slab, as the hit's normal
 // needs them again: c (in the slab's t), cv = dc/dv, the v basis bv and,
 // with FULL_PIXEL, cu = dc/du.
@@ -36,9 +67,9 @@ struct Ray {
 // Trace pixel pix through one slab: the first root in the slab's t, or -1.
 // uncertain: see ray_uncertain. With SING, add the slab's measure to the
 // ray's (sing_slab in trace.glsl); iters gains the root finder's
-// iterations.
-REAL trace_slab(ivec2 pix, int slot, out Ray r, out bool uncertain,
-                inout float sing, inout int iters)
+// iterations. hint: see coarse_hint.
+REAL trace_slab(ivec2 pix, int slot, vec2 hint, out Ray r,
+                out bool uncertain, inout float sing, inout int iters)
 {
     uncertain = false;
     Slot s = slots[slot];
@@ -61,7 +92,9 @@ REAL trace_slab(ivec2 pix, int slot, out Ray r, out bool uncertain,
 #endif
     REAL near;
     bool lost;
-    REAL t = tile_root(r.c, ta, tb, near, lost, iters);
+    REAL t = tile_root_near(r.c, ta, tb,
+                            (hint - s.info.x) / (s.info.y - s.info.x), near,
+                            lost, iters);
     uncertain = list_uncertain &&
         ray_uncertain(slot, col, r.bv, r.c, ta, tb, t, near, lost,
                       s.info.y - s.info.x);
@@ -119,6 +152,9 @@ void shade_hit(ivec2 pix, int slot, REAL t, Ray r, out vec4 color,
 void main()
 {
     ivec2 pix = ivec2(gl_FragCoord.xy);
+    if (coarse > 0)
+        pix = min(pix * coarse, dims.xy - 1);
+    vec2 hint = coarse_hint(pix);
     ivec2 tile = pix / dims.zw;
     int first = tile_slot[tile.y * grid.x + tile.x], iters = 0;
     out_color = col_bg;
@@ -136,7 +172,7 @@ void main()
     for (int k = 0; first >= 0 && k < grid.w; k++) {
         Ray r;
         bool unc;
-        REAL t = trace_slab(pix, first + k, r, unc, sing, iters);
+        REAL t = trace_slab(pix, first + k, hint, r, unc, sing, iters);
         any_uncertain = any_uncertain || unc;
         if (t >= 0.0) {
             hit = r;
