@@ -368,8 +368,9 @@ static as_status lay_out_slots(as_plan *p, int smax, size_t per)
             double *dst = (double *)p->g + (size_t)slot * per;
             float *sl = p->slots + AS_PLAN_SLOT_FLOATS * slot;
             set4(sl, t->pa, t->pb, t->qa, t->qb);
-            slot_magnitudes(p->deg, p->stage + next * per, live,
-                            p->gmag + (size_t)slot * nn);
+            /* stage is NULL when no slab is live anywhere */
+            slot_magnitudes(p->deg, live ? p->stage + next * per : NULL,
+                            live, p->gmag + (size_t)slot * nn);
             if (live) {
                 memcpy(dst, p->stage + next++ * per, per * sizeof *dst);
                 set4(sl + 4, wa[i * AS_PLAN_MAX_SLABS + k],

@@ -445,6 +445,38 @@ static void test_constant_and_zero(void **state)
     as_scene_free(&s);
 }
 
+/* A frame in which no tile keeps a live slab (found by fuzz_scene:
+ * clip: none, the eye outside the cubic surface's part the default sphere
+ * holds) once offset a NULL staging buffer for its slots' magnitudes,
+ * undefined behaviour that clang's sanitizer reports (the input is also in
+ * the fuzz corpus); every slot is then empty and its magnitudes zero. */
+static void test_no_live_slab(void **state)
+{
+    (void)state;
+    as_scene s;
+    as_scene_init(&s);
+    TU_OK(as_scene_load_text(&s, "clip: none\neye: 0 -5 0\nx*y*z - 11\n",
+                             "<t>.surf"));
+    TU_OK(as_scene_compile(&s));
+    as_plan_opts opts[2] = {{.coeffs = AS_COEFFS_COLUMNS_CPU},
+                            {.slabs = 3, .precision = AS_PRECISION_DOUBLE}};
+    for (int i = 0; i < 2; i++) {
+        as_frustum fr;
+        as_plan p;
+        plan_scene(&s, 8, 6, &opts[i], &fr, &p);
+        int nn = (p.deg + 1) * (p.deg + 1);
+        for (int sl = 0; sl < p.nslots; sl++) {
+            const float *f = p.slots + AS_PLAN_SLOT_FLOATS * sl;
+            if (f[4] != AS_SLAB_EMPTY_W0)
+                continue;
+            for (int ij = 0; ij < nn; ij++)
+                assert_true(p.gmag[(size_t)sl * nn + ij] == 0);
+        }
+        as__plan_free(&p);
+    }
+    as_scene_free(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -457,6 +489,7 @@ int main(void)
         cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
         cmocka_unit_test(test_constant_and_zero),
+        cmocka_unit_test(test_no_live_slab),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
