@@ -122,6 +122,9 @@ REAL root_bezier(REAL c0[N], bool mult, out int status, out REAL lo,
 
 #if ROOT_METHOD == AS_ROOT_KNOT
 #define KA (DEG - 1)
+#ifndef KNOT_CRAWL
+#define KNOT_CRAWL 2
+#endif
 // Moerken-Reimers: insert the polygon's first zero as a knot, repeat.
 //
 // Every coefficient is a blossom value c[j] = P(u[j..j+DEG-1]) of the one
@@ -138,8 +141,8 @@ REAL root_bezier(REAL c0[N], bool mult, out int status, out REAL lo,
 // [a, b], a the point ruled out so far; a piece [a, b] without a sign
 // change sends the search to [b, 1] as in Bezier subdivision. All indices
 // are constant (src/gl_kernels.c writes the loops out).
-REAL root_knot(REAL c0[N], bool mult, out int status, out REAL lo,
-               out REAL hi, out int m, inout int iters)
+REAL root_knot(REAL c0[N], out int status, out REAL lo, out REAL hi,
+               out int m, inout int iters)
 {
     REAL c[KW], u[KT], cb[N];
     REAL a = 0.0, b = 1.0, cend = 0.0, prev = -1.0, step = 0.0, x = 0.0;
@@ -236,26 +239,12 @@ REAL root_knot(REAL c0[N], bool mult, out int status, out REAL lo,
         }
         if (x == prev)
             break; // no progress is possible in this precision
-        // Only a crawl (steps shrinking slowly) can mean a multiple root.
+        // A crawl (steps shrinking slowly: a near miss, a multiple root)
+        // is left to Bezier subdivision, d knots at a time.
         REAL ratio = step != 0.0 ? abs((x - prev) / step) : REAL(0.0);
         slow = ratio > 0.4 && abs(x - prev) > 8.0 * TOL ? slow + 1 : 0;
-        if (mult && prev >= 0.0 && slow >= 3) {
-            // polygon zeros within reach of x
-            REAL reach = 8.0 * abs(x - prev) /
-                         (1.0 - clamp(ratio, REAL(0.0), REAL(0.95)));
-            REAL last;
-            int cnt;
-            knot_cluster(c, u, nv, x + reach, cnt, last);
-            if (cnt >= 2) {
-                last = max(last, x);
-                REAL pad = 4.0 * abs(x - prev) + (last - x);
-                m = min(cnt, DEG);
-                lo = x - pad;
-                hi = last + pad;
-                status = R_MULTIPLE;
-                return x;
-            }
-        }
+        if (prev >= 0.0 && slow >= KNOT_CRAWL)
+            break;
         step = prev >= 0.0 ? x - prev : 0.0;
         prev = x;
         knot_insert(c, u, x);
@@ -314,17 +303,19 @@ REAL root_search(REAL p[N], bool derivative, bool mult, out int status,
 #if ROOT_METHOD == AS_ROOT_KNOT
     REAL r0 = 0.0;
     if (!derivative) {
-        REAL t = root_knot(p, mult, status, lo, hi, m, iters);
+        REAL t = root_knot(p, status, lo, hi, m, iters);
         if (status != R_UNCERTAIN || !(lo < 1.0))
             return t;
-        // Single insertions ran out of steps (a polygon that oscillates
-        // long, a cluster of roots): Bezier subdivision, d insertions at a
-        // time, finishes the search right of the point ruled out so far.
+        // Single insertions crawl or ran out of steps (a near miss, a
+        // cluster of roots, a polygon that oscillates long): Bezier
+        // subdivision, d insertions at a time, finishes the search right
+        // of the point ruled out so far.
         r0 = max(lo, REAL(0.0));
         bern_right(p, r0);
-        mult = false;
     }
     REAL t = root_bezier(p, mult, status, lo, hi, m, iters);
+    lo = r0 + lo * (1.0 - r0);
+    hi = r0 + hi * (1.0 - r0);
     return status == R_NONE ? t : r0 + t * (1.0 - r0);
 #else
     return ROOT_CORE(p, mult, status, lo, hi, m, iters);

@@ -381,22 +381,6 @@ static void gen_knot(strbuf *b, int d)
     for (int k = nk - 1; k > a; k--)
         put(b, "    u[%d] = u[%d] <= x ? u[%d] : max(u[%d], x);\n", k, k, k,
             k - 1);
-    put(b, "}\n\n");
-
-    /* Sign changes among the first nv slots whose segment starts at or
-     * before lim (Greville abscissae summed along the window): their
-     * number and the right end of the last one. */
-    put(b, "void knot_cluster(REAL c[%d], REAL u[%d], int nv, REAL lim, "
-           "out int cnt, out REAL last)\n{\n    REAL g = (u[0]", w, nk);
-    for (int k = 1; k < d; k++)
-        put(b, " + u[%d]", k);
-    put(b, ") / REAL(%d), gn;\n    cnt = 0;\n    last = 0.0;\n", d);
-    for (int j = 0; j + 1 < w; j++)
-        put(b, "    gn = g + (u[%d] - u[%d]) / REAL(%d);\n"
-               "    if (%d < nv && g <= lim && c[%d] != 0.0 && c[%d] != 0.0 && "
-               "(c[%d] < 0.0) != (c[%d] < 0.0)) { cnt++; last = gn; }\n"
-               "    g = gn;\n",
-            j + d, j, d, j + 1, j, j + 1, j, j + 1);
     put(b, "}\n#endif\n\n");
 }
 

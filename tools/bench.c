@@ -277,16 +277,17 @@ static int parse_args(int argc, char **argv, bench_opts *b)
  * then falls on both alike); then one more frame each with profiling on
  * to count the root finder's iterations in the ray pass, the coarse
  * pass's included (profiling waits for each pass, so it is not timed).
- * ms and it: [0] without, [1] with. */
+ * Wall and CPU time (all threads, steadier on a loaded machine) per
+ * frame. ms: wall [0] without, [1] with, CPU [2], [3]; it: [0], [1]. */
 static int root_case(as_renderer *r, const char *file, as_root_method m,
-                     const bench_opts *b, double ms[2], double it[2])
+                     const bench_opts *b, double ms[4], double it[2])
 {
     int frames = b->quick ? 2 : b->frames;
     as_scene s;
     as_camera base;
     if (load_case(file, &s, &base))
         return EXIT_INPUT;
-    double *total = calloc(2 * (size_t)frames, sizeof *total);
+    double *total = calloc(4 * (size_t)frames, sizeof *total);
     int rc = total ? 0 : cli_fail(EXIT_RENDER, "out of memory");
     for (int f = -2; f <= frames && !rc; f++) {
         turn(&base, 0.5 * (f + 2), &s.camera);
@@ -297,20 +298,25 @@ static int root_case(as_renderer *r, const char *file, as_root_method m,
                                                   : AS_PRECOND_OFF};
             as_render_stats st;
             double t0 = now_ms();
+            double c0 = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID);
             if (as_renderer_draw(r, &s, 512, 512, &o, &st) != AS_OK)
                 rc = cli_fail(EXIT_RENDER, "%s: %s", file,
                               as_error_message());
-            else if (f >= 0 && f < frames)
+            else if (f >= 0 && f < frames) {
                 total[k * frames + f] = now_ms() - t0;
+                total[(k + 2) * frames + f] =
+                    cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0;
+            }
             it[k] = st.iterations_per_pixel;
         }
     }
     if (!rc) {
-        for (int k = 0; k < 2; k++)
+        for (int k = 0; k < 4; k++)
             ms[k] = cli_median(total + k * frames, frames);
-        printf("| %-14s | %-6s | %8.1f | %6.2f | %8.1f | %6.2f | %6.2f |",
-               file, m == AS_ROOT_KNOT ? "knot" : "bezier", ms[0], it[0],
-               ms[1], it[1], ms[1] / ms[0]);
+        printf("| %-14s | %-6s | %8.1f | %8.1f | %6.2f | %8.1f | %8.1f | "
+               "%6.2f | %6.2f |",
+               file, m == AS_ROOT_KNOT ? "knot" : "bezier", ms[0], ms[2],
+               it[0], ms[1], ms[3], it[1], ms[1] / ms[0]);
     }
     free(total);
     as_scene_free(&s);
@@ -322,22 +328,24 @@ static int root_table(as_renderer *r, const bench_opts *b)
     static const char *const files[] = {"barth6.surf", "chmutov16.surf"};
     printf("\nRoot finders, 512x512 with antialiasing: frame ms (median) and "
            "iterations per pixel of the ray pass, without and with "
-           "preconditioning\n\n"
-           "| surface        | roots  | ms, off  | it/px  | ms, on   | it/px  "
-           "| on/off | knot/bezier, off | knot/bezier, on |\n"
-           "|----------------|--------|----------|--------|----------|--------"
-           "|--------|------------------|-----------------|\n");
+           "preconditioning; CPU ms: all threads\n\n"
+           "| surface        | roots  | ms, off  | CPU, off | it/px  "
+           "| ms, on   | CPU, on  | it/px  | on/off "
+           "| knot/bezier, off | knot/bezier, on | CPU, off | CPU, on |\n"
+           "|----------------|--------|----------|----------|--------"
+           "|----------|----------|--------|--------"
+           "|------------------|-----------------|----------|---------|\n");
     int rc = 0;
     for (int i = 0; i < 2 && !rc; i++) {
         if (b->only && !strstr(files[i], b->only))
             continue;
-        double bez[2], knot[2], it[2];
+        double bez[4], knot[4], it[2];
         rc = root_case(r, files[i], AS_ROOT_BEZIER, b, bez, it);
         if (!rc)
-            printf("                  |                 |\n");
+            printf("                  |                 |          |         |\n");
         if (!rc && !(rc = root_case(r, files[i], AS_ROOT_KNOT, b, knot, it)))
-            printf(" %16.2f | %15.2f |\n", knot[0] / bez[0],
-                   knot[1] / bez[1]);
+            printf(" %16.2f | %15.2f | %8.2f | %7.2f |\n", knot[0] / bez[0],
+                   knot[1] / bez[1], knot[2] / bez[2], knot[3] / bez[3]);
         fflush(stdout);
     }
     return rc;
