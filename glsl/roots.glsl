@@ -123,7 +123,7 @@ REAL root_bezier(REAL c0[N], bool mult, out int status, out REAL lo,
 #if ROOT_METHOD == AS_ROOT_KNOT
 #define KA (DEG - 1)
 #ifndef KNOT_CRAWL
-#define KNOT_CRAWL 2
+#define KNOT_CRAWL 1
 #endif
 // Moerken-Reimers: insert the polygon's first zero as a knot, repeat.
 //
