@@ -309,40 +309,67 @@ unsigned as_renderer_color_texture(const as_renderer *r)
 
 /* ---- programs ---- */
 
-static as_status get_programs(as_renderer *r, int deg, int precision,
-                              int method, int full_pixel, int rolled,
-                              int sing, program_set **out,
-                              as_render_stats *stats)
+/* The programs of a set, built when a frame first needs them: a frame
+ * without antialiasing never compiles the antialiasing programs, and one
+ * in double (or float without the double re-trace) never the patch one.
+ * With cold shader caches each costs GLSL compilation now and LLVM code
+ * generation at its first dispatch (docs/DESIGN.md, "Cold compiles"). */
+enum {
+    PROG_COEFFS, PROG_RAYCAST, PROG_EDGES, PROG_AA, PROG_BLEND, PROG_PATCH,
+    NPROGS
+};
+#define PROG_BIT(i) (1u << (i))
+
+static GLuint *program_slot(program_set *p, int i)
 {
-    for (int i = 0; i < r->nprogs; i++)
-        if (r->progs[i].deg == deg && r->progs[i].precision == precision &&
-            r->progs[i].method == method &&
-            r->progs[i].full_pixel == full_pixel &&
-            r->progs[i].rolled == rolled && r->progs[i].sing == sing) {
-            *out = &r->progs[i];
-            return AS_OK;
-        }
-    double t0 = now_ms();
+    GLuint *slots[NPROGS] = {&p->coeffs, &p->raycast, &p->edges, &p->aa,
+                             &p->blend, &p->patch};
+    return slots[i];
+}
+
+/* The set with this key, a new empty one if there is none. */
+static program_set *find_set(as_renderer *r, const program_set *key)
+{
+    for (int i = 0; i < r->nprogs; i++) {
+        program_set *p = &r->progs[i];
+        if (p->deg == key->deg && p->precision == key->precision &&
+            p->method == key->method && p->full_pixel == key->full_pixel &&
+            p->rolled == key->rolled && p->sing == key->sing)
+            return p;
+    }
     if (r->nprogs == MAX_PROGRAMS) { /* drop the oldest */
         delete_programs(&r->gl, &r->progs[0]);
         memmove(r->progs, r->progs + 1, (MAX_PROGRAMS - 1) * sizeof *r->progs);
         r->nprogs--;
     }
-    /* The values shared with C first, then this set's own. */
-    char defs[1536];
-    int n = as__glsl_shared_defines(defs, sizeof defs);
-    snprintf(defs + n, sizeof defs - (size_t)n,
+    program_set *p = &r->progs[r->nprogs++];
+    *p = *key;
+    return p;
+}
+
+/* The defines every program of set p starts with: the values shared with
+ * C first, then the set's own. */
+static void set_defines(const program_set *p, char *defs, size_t size)
+{
+    int n = as__glsl_shared_defines(defs, size);
+    snprintf(defs + n, size - (size_t)n,
              "#define DEG %d\n#define KMAX %d\n#define ROOT_METHOD %d\n"
              "#define FULL_PIXEL %d\n#define SING %d\n"
              "#define SING_BRACKET %d\n#define SING_REFINE %d\n"
              "#define SING_KAPPA %.9g\n#define SING_COLOR vec4(%.3f, %.3f, "
              "%.3f, 1.0)\n%s",
-             deg, AS_MIN(4 * deg + 24, 96), method, full_pixel, sing,
-             AS_SING_BRACKET, AS_SING_REFINE, AS_SING_KAPPA, AS_SING_COLOR_R,
-             AS_SING_COLOR_G, AS_SING_COLOR_B,
-             precision == AS_PRECISION_DOUBLE
+             p->deg, AS_MIN(4 * p->deg + 24, 96), p->method, p->full_pixel,
+             p->sing, AS_SING_BRACKET, AS_SING_REFINE, AS_SING_KAPPA,
+             AS_SING_COLOR_R, AS_SING_COLOR_G, AS_SING_COLOR_B,
+             p->precision == AS_PRECISION_DOUBLE
                  ? "#define REAL double\n#define REAL_IS_DOUBLE 1\n"
                  : "#define REAL float\n");
+}
+
+/* Build the programs of `need` that set p lacks. */
+static as_status build_programs(as_renderer *r, program_set *p,
+                                unsigned need, as_render_stats *stats)
+{
     static const char *const comp[] = {"common.glsl", AS_KERNELS,
                                        "coeffs.comp.glsl", 0};
     static const char *const vert[] = {"blocks.vert.glsl", 0};
@@ -357,43 +384,51 @@ static as_status get_programs(as_renderer *r, int deg, int precision,
     static const char *const blend[] = {"common.glsl", "silhouette.glsl",
                                         "blend.comp.glsl", 0};
     static const char *const patch[] = {"common.glsl", "patch.comp.glsl", 0};
-    char *kern = as__glsl_kernels(deg, rolled);
-    if (!kern)
-        return AS_ERR_NOMEM;
-    program_set p = {deg, precision, method, full_pixel, rolled, sing,
-                     0, 0, 0, 0, 0, 0};
     /* Each program: the set's defines, then the buffers it writes (the
      * rest are read-only). */
-    struct {
+    static const struct {
         const char *extra;
         const char *const *vert, *const *frag, *const *comp;
-        GLuint *out;
-    } build[6] = {{"#define H_ACCESS\n", NULL, NULL, comp, &p.coeffs},
-                  {"", vert, cast, NULL, &p.raycast},
-                  {"#define EDGES_ACCESS\n", NULL, NULL, edges, &p.edges},
-                  {"#define SAMPLES_ACCESS\n", NULL, NULL, aa, &p.aa},
-                  {"", NULL, NULL, blend, &p.blend},
-                  {"", NULL, NULL, patch, &p.patch}};
+    } build[NPROGS] = {{"#define H_ACCESS\n", NULL, NULL, comp},
+                       {"", vert, cast, NULL},
+                       {"#define EDGES_ACCESS\n", NULL, NULL, edges},
+                       {"#define SAMPLES_ACCESS\n", NULL, NULL, aa},
+                       {"", NULL, NULL, blend},
+                       {"", NULL, NULL, patch}};
+    char defs[1536];
+    set_defines(p, defs, sizeof defs);
+    char *kern = NULL;
     as_status st = AS_OK;
-    for (int i = 0; i < 6 && st == AS_OK; i++) {
+    for (int i = 0; i < NPROGS && st == AS_OK; i++) {
+        if (!(need & PROG_BIT(i)) || *program_slot(p, i))
+            continue;
+        if (!kern && !(kern = as__glsl_kernels(p->deg, p->rolled)))
+            return AS_ERR_NOMEM;
         char all[1600];
         int cached = 0;
         snprintf(all, sizeof all, "%s%s", defs, build[i].extra);
         st = as__gl_program_build(&r->gl, &r->pcache, r->glsl_dir, all, kern,
                                   build[i].vert, build[i].frag,
-                                  build[i].comp, r->debug, build[i].out,
+                                  build[i].comp, r->debug, program_slot(p, i),
                                   &cached);
         stats->programs_loaded += cached;
         stats->programs_built += st == AS_OK && !cached;
     }
     free(kern);
-    if (st != AS_OK) {
-        delete_programs(&r->gl, &p);
-        return st;
-    }
-    r->progs[r->nprogs] = p;
-    *out = &r->progs[r->nprogs++];
+    return st;
+}
+
+static as_status get_programs(as_renderer *r, const program_set *key,
+                              unsigned need, program_set **out,
+                              as_render_stats *stats)
+{
+    double t0 = now_ms();
+    program_set *p = find_set(r, key);
+    as_status st = build_programs(r, p, need, stats);
     stats->t_compile_ms = now_ms() - t0;
+    if (st != AS_OK) /* the programs built are kept, the rest retried */
+        return st;
+    *out = p;
     return check_gl(r, "shader compilation");
 }
 
@@ -930,9 +965,18 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     int rolled = o->kernels == AS_KERNELS_AUTO
                      ? as__kernels_rolled(pl->deg)
                      : o->kernels == AS_KERNELS_ROLLED;
-    if ((st = get_programs(r, pl->deg, pl->precision, o->method,
-                           o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
-                           (int)o->singularities, &p, stats)) != AS_OK ||
+    program_set key = {pl->deg, pl->precision, o->method,
+                       o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
+                       (int)o->singularities, 0, 0, 0, 0, 0, 0};
+    /* what run_passes will use: the re-trace patches only in AUTO */
+    unsigned need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
+                    PROG_BIT(PROG_EDGES);
+    if (!o->no_antialias)
+        need |= PROG_BIT(PROG_AA) | PROG_BIT(PROG_BLEND);
+    if (pl->precision == AS_PRECISION_FLOAT &&
+        o->precision == AS_PRECISION_AUTO)
+        need |= PROG_BIT(PROG_PATCH);
+    if ((st = get_programs(r, &key, need, &p, stats)) != AS_OK ||
         (st = ensure_targets(r, r->fr.width, r->fr.height)) != AS_OK ||
         (precond && (st = ensure_coarse(r)) != AS_OK))
         return st;

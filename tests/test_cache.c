@@ -121,6 +121,33 @@ static void test_cached_equals_uncached(void **state)
     assert_int_equal(st.programs_built, NPROG);
 }
 
+/* Programs are built when a frame first needs them: one without
+ * antialiasing builds neither the antialiasing nor the blend program, a
+ * later one with it builds just those two and draws what a renderer that
+ * built all six at once drew. (The cache is off, so every program is
+ * built and the counts are exact; this holds without program binaries.) */
+static void test_programs_built_when_needed(void **state)
+{
+    fixture *f = *state;
+    if (!tu_gl_available())
+        skip();
+    as_renderer *r = open_renderer(f->dir, 1);
+    as_render_opts plain = {.no_antialias = 1};
+    as_render_stats st;
+    TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, &plain, &st));
+    assert_int_equal(st.programs_built, NPROG - 2);
+    assert_int_equal(st.aa_pixels, 0);
+    TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, NULL, &st));
+    assert_int_equal(st.programs_built, 2);
+    assert_true(st.aa_pixels > 0);
+    uint8_t got[NPIX];
+    TU_OK(as_renderer_read(r, got, NULL));
+    assert_memory_equal(got, f->want, NPIX);
+    TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, &plain, &st));
+    assert_int_equal(st.programs_built, 0);
+    as_renderer_destroy(r);
+}
+
 /* A whole cache entry, and writing one back. */
 static unsigned char *slurp(const char *path, size_t *len)
 {
@@ -234,6 +261,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cached_equals_uncached),
+        cmocka_unit_test(test_programs_built_when_needed),
         cmocka_unit_test(test_damaged_entries_rebuilt),
         cmocka_unit_test(test_refused_binary_rebuilt),
     };

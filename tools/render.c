@@ -261,10 +261,17 @@ static double now_ms(void)
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6 - t_main;
 }
 
-/* The start of each phase, printed with --stats. */
+/* The start of each phase, printed with --stats: wall time, and the CPU
+ * time of all threads (on a busy machine the steadier figure). */
 enum { PH_SCENE, PH_CONTEXT, PH_DRAW, PH_READ, PH_TEARDOWN, PH_WRITE,
        PH_END, NPHASES };
-static double phase_at[NPHASES];
+static double phase_at[NPHASES], phase_cpu[NPHASES];
+
+static void phase(int i)
+{
+    phase_at[i] = now_ms();
+    phase_cpu[i] = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID);
+}
 
 static int render_cpu(const options *o, const as_scene *s, image *img)
 {
@@ -364,10 +371,10 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
     as_renderer_desc desc = {.backend = o->backend, .glsl_dir = o->glsl_dir,
                              .debug = o->debug};
     as_renderer *r;
-    phase_at[PH_CONTEXT] = now_ms();
+    phase(PH_CONTEXT);
     if (as_renderer_create(&desc, &r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
-    phase_at[PH_DRAW] = now_ms();
+    phase(PH_DRAW);
     as_render_opts ro = {.precision = o->sc.precision, .method = o->sc.method,
                          .tiles = o->tiles, .slabs = o->slabs,
                          .no_antialias = o->no_aa,
@@ -377,7 +384,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                                                             : AS_SING_OFF};
     as_render_stats st;
     as_status rs = as_renderer_draw(r, s, img->w, img->h, &ro, &st);
-    phase_at[PH_READ] = now_ms();
+    phase(PH_READ);
     if (rs == AS_OK)
         rs = as_renderer_read(r, img->rgba, o->depth ? img->depth : NULL);
     if (rs == AS_OK && img->singular) {
@@ -408,7 +415,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                 st.precision == AS_PRECISION_DOUBLE ? "double" : "float",
                 st.uncertain_pixels, st.retraced_pixels, st.t_retrace_ms,
                 st.aa_pixels);
-    phase_at[PH_TEARDOWN] = now_ms();
+    phase(PH_TEARDOWN);
     as_renderer_destroy(r);
     return 0;
 }
@@ -455,17 +462,21 @@ static void print_phases(void)
     static const char *const names[PH_END] = {
         "options and scene", "GL context", "draw", "read-back",
         "GL teardown", "output files"};
-    fprintf(stderr, "phases (ms):");
+    fprintf(stderr, "phases (ms, wall/CPU): before main -/%.1f,",
+            phase_cpu[PH_SCENE]);
     for (int i = 0; i < PH_END; i++)
         if (phase_at[i + 1] > 0 && phase_at[i] > 0)
-            fprintf(stderr, " %s %.1f,", names[i],
-                    phase_at[i + 1] - phase_at[i]);
-    fprintf(stderr, " total in main %.1f\n", phase_at[PH_END]);
+            fprintf(stderr, " %s %.1f/%.1f,", names[i],
+                    phase_at[i + 1] - phase_at[i],
+                    phase_cpu[i + 1] - phase_cpu[i]);
+    fprintf(stderr, " total in main %.1f/%.1f\n", phase_at[PH_END],
+            phase_cpu[PH_END] - phase_cpu[PH_SCENE]);
 }
 
 int main(int argc, char **argv)
 {
     t_main = now_ms();
+    phase(PH_SCENE);
     phase_at[PH_SCENE] = 1e-9;
     options o = {0};
     cli_program = "algsurf-render";
@@ -509,7 +520,7 @@ int main(int argc, char **argv)
         rc = singular_cpu(&o, &s, &img);
     if (!rc && img.singular && o.stats)
         fprintf(stderr, "%d pixels flagged singular\n", img.nsingular);
-    phase_at[PH_WRITE] = now_ms();
+    phase(PH_WRITE);
     if (!rc)
         rc = write_outputs(&o, &s, &img);
     free(img.rgba);
@@ -517,7 +528,7 @@ int main(int argc, char **argv)
     free(img.status);
     free(img.singular);
     as_scene_free(&s);
-    phase_at[PH_END] = now_ms();
+    phase(PH_END);
     if (!rc && o.stats)
         print_phases();
     return rc;
