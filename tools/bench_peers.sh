@@ -9,7 +9,8 @@
 # (which fills the shader caches), with and without antialiasing.
 #
 #   sh tools/bench_peers.sh [BUILD_DIR]    N=5 runs; SLOW=1 also times surf's
-#                                          antialiasing = 6 on chmutov_pn_16
+#                                          antialiasing = 6 on chmutov_pn_16;
+#                                          SCENES="sextic decic" picks scenes
 # Writes bench/out/peers.csv and bench/out/peers.md; exit 1 if a picture
 # does not match. Peers that are not installed are reported and skipped
 # (Debian packages surf-alggeo, jsurf-alggeo, default-jre-headless).
@@ -136,7 +137,7 @@ time_one() {
     echo "$1,$2,$3,$4,$5,$6" >> "$out/peers.csv"
 }
 
-for scene in sextic chmutov_pn_16 decic kummer_sweep; do
+for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel kummer_sweep}; do
     if [ "$have_surf" = 1 ]; then
         # surf first: its picture is the reference for the IoU
         time_one "$scene" surf 1 "surf" "off (1)"
