@@ -65,6 +65,8 @@ as_status as__poly_diff(const as_poly *a, int axis, as_poly *out);
 /* Lower deg to the true degree (largest i+j+k with a nonzero coefficient). */
 as_status as__poly_trim(as_poly *p);
 double as__poly_eval(const as_poly *p, double x, double y, double z);
+/* sum |c_ijk| x^i y^j z^k: a bound on |p| for |x| <= x, ... */
+double as__poly_eval_abs(const as_poly *p, double x, double y, double z);
 /* Nonzero if every coefficient is finite. */
 int as__poly_finite(const as_poly *p);
 

@@ -22,18 +22,14 @@
 size_t as__cell_work_size(int d)
 {
     size_t n = (size_t)d + 1;
-    return 2 * n * n * n;
+    return n + n * n;
 }
 
 /* p(x) -> p(x0 + h s) for the coefficients a[0..len-1] of a line with
  * stride st (a Taylor shift by repeated synthetic division, then the
- * scaling). With `mag` the same on magnitudes, which bounds every partial
- * sum of the shift and so its rounding. */
-static void shift_line(double *a, int len, ptrdiff_t st, double x0, double h,
-                       int mag)
+ * scaling). */
+static void shift_line(double *a, int len, ptrdiff_t st, double x0, double h)
 {
-    if (mag)
-        x0 = fabs(x0);
     for (int i = 0; i < len - 1; i++)
         for (int j = len - 2; j >= i; j--)
             a[j * st] += x0 * a[(j + 1) * st];
@@ -76,14 +72,12 @@ static void bernstein_line(double *a, int len, ptrdiff_t st, int d,
 }
 
 /* The shifted (and scaled) monomial coefficients of p over the cell, in
- * the cube layout of as_poly; with `mag` their magnitude bounds. */
+ * the cube layout of as_poly. */
 static void cell_monomials(const as_poly *p, const double lo[3],
-                           const double hi[3], int mag, double *c)
+                           const double hi[3], double *c)
 {
     int d = p->deg, n = d + 1;
-    size_t n3 = (size_t)n * n * n;
-    for (size_t i = 0; i < n3; i++)
-        c[i] = mag ? fabs(p->c[i]) : p->c[i];
+    memcpy(c, p->c, (size_t)n * n * n * sizeof *c);
     const ptrdiff_t stride[3] = {(ptrdiff_t)n * n, n, 1};
     for (int ax = 0; ax < 3; ax++) {
         int a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
@@ -92,7 +86,7 @@ static void cell_monomials(const as_poly *p, const double lo[3],
             for (int e2 = 0; e1 + e2 <= d; e2++) {
                 double *line = c + e1 * stride[a1] + e2 * stride[a2];
                 shift_line(line, d - e1 - e2 + 1, stride[ax], lo[ax],
-                           hi[ax] - lo[ax], mag);
+                           hi[ax] - lo[ax]);
             }
     }
 }
@@ -101,14 +95,15 @@ double as__cell_bernstein(const as_poly *p, const double lo[3],
                           const double hi[3], double *work, double *out)
 {
     int d = p->deg, n = d + 1;
-    size_t n3 = (size_t)n * n * n;
-    double *mag = work, *tmp = work + n3, *w = tmp + n; /* n + n^2 <= n3 */
+    double *tmp = work, *w = work + n;
     bernstein_weights(d, w);
-    cell_monomials(p, lo, hi, 1, mag);
-    double m = 0;
-    for (size_t i = 0; i < n3; i++)
-        m += mag[i];
-    cell_monomials(p, lo, hi, 0, out);
+    /* The sum of the magnitudes of the shifted monomials: shifting the
+     * magnitudes by |lo| (all terms >= 0) and summing is their value at
+     * s = 1, one evaluation instead of a second shift. */
+    double m = as__poly_eval_abs(p, fabs(lo[0]) + (hi[0] - lo[0]),
+                                 fabs(lo[1]) + (hi[1] - lo[1]),
+                                 fabs(lo[2]) + (hi[2] - lo[2]));
+    cell_monomials(p, lo, hi, out);
     /* Along x the lines (j, k) hold monomials up to d - j - k; once x is
      * converted, along y the lines (i, k) up to d - k; along z all. */
     for (int j = 0; j <= d; j++)
@@ -185,25 +180,42 @@ static int cell_budget(int d)
     return (int)fmin(32768, fmax(512, AS_OCTREE_WORK_BUDGET / per));
 }
 
-/* Nonzero if f takes both signs at the cell's corners and centre (f as
- * written, in double): then it surely crosses zero there and the cell is
+/* f (as written, in double) at the 27 points of the parent box's 3x3x3
+ * grid of corners and midpoints, v[gx + 3 gy + 9 gz], and at its eight
+ * children's centres, v[27 + child]: every child's corners and centre in
+ * one batch of 35 instead of eight of 9. */
+#define GRID_SAMPLES 35
+static void parent_samples(const as_equation *eq, const double lo[3],
+                           const double hi[3], double *work, double *v)
+{
+    double x[GRID_SAMPLES], y[GRID_SAMPLES], z[GRID_SAMPLES];
+    double *o[3] = {x, y, z};
+    for (int i = 0; i < 3; i++) {
+        /* the same points as the children's own corners and centres */
+        double mid = 0.5 * (lo[i] + hi[i]);
+        double at[3] = {lo[i], mid, hi[i]};
+        for (int g = 0; g < 27; g++)
+            o[i][g] = at[i == 0 ? g % 3 : i == 1 ? g / 3 % 3 : g / 9];
+        for (int ch = 0; ch < 8; ch++)
+            o[i][27 + ch] = (ch >> i & 1) ? 0.5 * (mid + hi[i])
+                                          : 0.5 * (lo[i] + mid);
+    }
+    as__equation_eval_points(eq, GRID_SAMPLES, x, y, z, work, v);
+}
+
+/* Nonzero if f takes both signs at child ch's corners and centre (from
+ * parent_samples): then it surely crosses zero there and the cell is
  * kept without forming its Bernstein coefficients. A wrong sign from
  * rounding only keeps a cell, which is always safe. */
-static int crosses_at_samples(const as_equation *eq, const double lo[3],
-                              const double hi[3], double *work)
+static int child_crosses(const double *v, int ch)
 {
-    double x[9], y[9], z[9], v[9];
-    for (int c = 0; c < 9; c++) {
-        double *o[3] = {x + c, y + c, z + c};
-        for (int i = 0; i < 3; i++)
-            *o[i] = c == 8 ? 0.5 * (lo[i] + hi[i])
-                           : (c >> i & 1) ? hi[i] : lo[i];
-    }
-    as__equation_eval_points(eq, 9, x, y, z, work, v);
-    int pos = 0, neg = 0;
-    for (int c = 0; c < 9; c++) {
-        pos |= v[c] > 0;
-        neg |= v[c] < 0;
+    int pos = v[27 + ch] > 0, neg = v[27 + ch] < 0;
+    for (int c = 0; c < 8; c++) {
+        int g = 0, scale = 1;
+        for (int i = 0; i < 3; i++, scale *= 3)
+            g += ((ch >> i & 1) + (c >> i & 1)) * scale;
+        pos |= v[g] > 0;
+        neg |= v[g] < 0;
     }
     return pos && neg;
 }
@@ -248,6 +260,8 @@ as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
                 memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
                 continue;
             }
+            double v[GRID_SAMPLES];
+            parent_samples(eq, blo, bhi, work, v);
             for (int ch = 0; ch < 8; ch++) {
                 double lo[3], hi[3];
                 for (int i = 0; i < 3; i++) {
@@ -257,7 +271,7 @@ as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
                 }
                 if (!box_in_clip(&clip, lo, hi))
                     continue;
-                if (!crosses_at_samples(eq, lo, hi, work)) {
+                if (!child_crosses(v, ch)) {
                     o->evaluated++;
                     double margin = as__cell_bernstein(p, lo, hi, work, bern);
                     if (as__cell_empty(d, bern, margin))

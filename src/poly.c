@@ -196,9 +196,11 @@ as_status as__poly_trim(as_poly *p)
     return AS_OK;
 }
 
-double as__poly_eval(const as_poly *p, double x, double y, double z)
+/* Nested Horner: sum_i x^i (sum_j y^j (sum_k z^k c_ijk)), on |c_ijk|
+ * when `mag`. */
+static double poly_horner(const as_poly *p, double x, double y, double z,
+                          int mag)
 {
-    /* Nested Horner: sum_i x^i (sum_j y^j (sum_k z^k c_ijk)). */
     int d = p->deg;
     double fx = 0;
     for (int i = d; i >= 0; i--) {
@@ -207,12 +209,22 @@ double as__poly_eval(const as_poly *p, double x, double y, double z)
             const double *c = &p->c[as__poly_index(d, i, j, 0)];
             double fz = 0;
             for (int k = d - i - j; k >= 0; k--)
-                fz = fz * z + c[k];
+                fz = fz * z + (mag ? fabs(c[k]) : c[k]);
             fy = fy * y + fz;
         }
         fx = fx * x + fy;
     }
     return fx;
+}
+
+double as__poly_eval(const as_poly *p, double x, double y, double z)
+{
+    return poly_horner(p, x, y, z, 0);
+}
+
+double as__poly_eval_abs(const as_poly *p, double x, double y, double z)
+{
+    return poly_horner(p, x, y, z, 1);
 }
 
 int as__poly_finite(const as_poly *p)
