@@ -1,8 +1,9 @@
 // Smallest root in [0,1] of a Bernstein polynomial, in REAL precision:
 // ROOT_METHOD AS_ROOT_KNOT is Moerken-Reimers knot insertion, AS_ROOT_BEZIER
 // Bezier subdivision.
-// Both estimate multiplicity from clusters of control polygon zeros and
-// then solve the (m-1)-th derivative (see src/roots.c for the reasoning).
+// Both estimate multiplicity from clusters of control polygon zeros (knot
+// insertion through the Bezier steps it hands a crawl to) and then solve
+// the (m-1)-th derivative (see src/roots.c for the reasoning).
 
 #if defined(REAL_IS_DOUBLE)
 #define TOL 1e-12
@@ -122,9 +123,10 @@ REAL root_bezier(REAL c0[N], bool mult, out int status, out REAL lo,
 
 #if ROOT_METHOD == AS_ROOT_KNOT
 #define KA (DEG - 1)
-#ifndef KNOT_CRAWL
+// Crawling steps (shrinking by less than 0.4) after which single
+// insertions hand the search to Bezier steps (docs/DESIGN.md, "Root
+// finder": after 1 the fewest iterations, 6.5 per pixel for the sextic).
 #define KNOT_CRAWL 1
-#endif
 // Moerken-Reimers: insert the polygon's first zero as a knot, repeat.
 //
 // Every coefficient is a blossom value c[j] = P(u[j..j+DEG-1]) of the one
@@ -139,7 +141,10 @@ REAL root_bezier(REAL c0[N], bool mult, out int status, out REAL lo,
 // the window cannot go on (its valid part lost its sign change, or became
 // too short after shifts), the search restarts from c0 restricted to
 // [a, b], a the point ruled out so far; a piece [a, b] without a sign
-// change sends the search to [b, 1] as in Bezier subdivision. All indices
+// change sends the search to [b, 1] as in Bezier subdivision. When the
+// iterates crawl (a near miss's dip, a cluster, the slow start of single
+// insertions at high degree) it returns R_UNCERTAIN with lo = u[KA], and
+// root_search goes on inserting the zero DEG times a step. All indices
 // are constant (src/gl_kernels.c writes the loops out).
 REAL root_knot(REAL c0[N], out int status, out REAL lo, out REAL hi,
                out int m, inout int iters)
@@ -296,7 +301,8 @@ bool vanishes(REAL c[N], REAL x, REAL k)
 
 // One search: the method's own, except that the derivative near a
 // multiple root is always solved by Bezier subdivision, which also
-// finishes a knot insertion that ran out of steps.
+// finishes a knot insertion that crawls or ran out of steps (with the
+// multiplicity check when the caller asks for it).
 REAL root_search(REAL p[N], bool derivative, bool mult, out int status,
                  out REAL lo, out REAL hi, out int m, inout int iters)
 {
