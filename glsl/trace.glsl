@@ -207,6 +207,38 @@ REAL root_spread(REAL c[N], REAL s, REAL err, out bool quad)
     return 2.0 * err / (d1 + sqrt(d1 * d1 + 2.0 * d2 * err));
 }
 
+// The cheap test's doubt: near within the rounding bound (at most
+// POLY_ERR, so the bound's sum only where that is in doubt).
+bool near_in_doubt(REAL near, int slot, int col, REAL bv[N])
+{
+    return near < POLY_ERR && near < poly_err(slot, col, bv);
+}
+
+// Whether the rounding bound casts doubt on the answer t (slab t, -1 for
+// a miss) through the part of [ta, tb] where closeness to zero matters:
+// for a hit, up to UNC_GAP in w before the root (a sheet nearer than that
+// is within the depth tolerance, as the exclusion's gap below); for a
+// miss, [ta, tb] (near came from the whole slab's polygon where that has
+// one sign, but outside the clip interval no root counts). That part's
+// polygon, restricted from c in convex weights as tile_root's are, has its
+// rounding bounded by poly_err too; where it still comes within it of
+// zero, the part is halved as by the exclusion test, and each piece
+// (rounded once more) must stay twice the bound away from zero: a proof,
+// within the bound, that the exact ray polynomial has no root there.
+bool part_in_doubt(REAL c[N], REAL ta, REAL tb, REAL t, float wspan,
+                   int slot, int col, REAL bv[N])
+{
+    REAL hi = t >= 0.0 ? t - REAL(UNC_GAP) / REAL(wspan) : tb;
+    if (hi <= ta)
+        return false; // the root is within the gap of the start
+    REAL p[N];
+    bern_restrict(c, ta, hi, p);
+    if (!near_in_doubt(min_abs(p, N), slot, col, bv))
+        return false;
+    REAL m = exclusion_near(p, 1.0);
+    return m < 2.0 * POLY_ERR && m < 2.0 * poly_err(slot, col, bv);
+}
+
 // Whether the answer t (tile coordinates, -1 for a miss) of the ray
 // polynomial c on [ta, tb] may be wrong within the rounding bound of its
 // control polygon: near and lost from tile_root; col, bv the ray's pixel
@@ -221,8 +253,8 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
 {
     if (lost)
         return true;
-    // the bound is at most POLY_ERR: its sum only where that is in doubt
-    if (near < POLY_ERR && near < poly_err(slot, col, bv))
+    if (near_in_doubt(near, slot, col, bv) &&
+        part_in_doubt(c, ta, tb, t, wspan, slot, col, bv))
         return true;
     if (!has_sign_change(c))
         return false; // one sign on the whole slab: near said it all
