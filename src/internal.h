@@ -113,6 +113,13 @@ void as__program_eval(const as_program *p, int n, const double *x,
                       const double *y, const double *z, double *work,
                       double *out);
 
+/* f and its gradient at x by forward differentiation (program_grad.c):
+ * out = (f, df/dx, df/dy, df/dz); work holds as__program_work_size
+ * doubles. The cost is about as__program_gradient_cost multiply-adds. */
+void as__program_gradient(const as_program *p, const double x[3],
+                          double *work, double out[4]);
+size_t as__program_gradient_cost(const as_program *p);
+
 /* ---- equations (parse.c) ---- */
 
 struct as_equation {

@@ -83,6 +83,24 @@ static double trace_piece(ray_ctx *R, double a, double b, int depth)
     return a + t * (b - a);
 }
 
+/* f's gradient at x, by whichever is cheaper: the program differentiated
+ * forward, or the expanded gradient (three dense polynomials of degree
+ * d-1, 2 multiply-adds a term). The two agree to rounding. */
+static void ray_gradient(const as_equation *eq, const double x[3],
+                         double *work, double g[3])
+{
+    int d = eq->poly.deg;
+    size_t terms = (size_t)d * (d + 1) * (d + 2) / 6;
+    if (as__program_gradient_cost(&eq->prog) < 6 * terms) {
+        double fg[4];
+        as__program_gradient(&eq->prog, x, work, fg);
+        memcpy(g, fg + 1, 3 * sizeof *g);
+        return;
+    }
+    for (int i = 0; i < 3; i++) /* without f itself */
+        g[i] = as__poly_eval(&eq->grad[i], x[0], x[1], x[2]);
+}
+
 double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
                        const as_clip *clip, double px, double py, int nint,
                        const double *wa, const double *wb, double *work,
@@ -106,7 +124,7 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
     double x[3];
     for (int i = 0; i < 3; i++)
         x[i] = R.n[i] + w * R.dir[i];
-    as_equation_gradient(eq, x, normal);
+    ray_gradient(eq, x, work, normal);
     if (as__normalize(normal) == 0)
         for (int i = 0; i < 3; i++) /* singular point: face the viewer */
             normal[i] = -fr->forward[i];

@@ -166,23 +166,42 @@ static as_root_result root_bezier(int d, const double *c,
                                   int max_iter, double *root,
                                   as_root_info *info);
 
+/* The last failed multiple_root of a search: multiplicity m (0: none),
+ * window [a, b] and the derivative's root x tried there (NAN: none). */
+typedef struct mult_memo {
+    int m;
+    double a, b, x;
+} mult_memo;
+
+/* Whether multiple_root for m on [a, b] must fail as the memo's did: the
+ * window lies inside the failed one, so the derivative's first root in it
+ * is the one tried there (or it has none). Saves the repeated attempts
+ * while the iterates crawl through a cluster of distinct roots. */
+static int memo_fails(const mult_memo *mm, int m, double a, double b)
+{
+    return mm->m == m && a >= mm->a && b <= mm->b &&
+           (isnan(mm->x) || (mm->x >= a && mm->x <= b));
+}
+
 /* A root of multiplicity m near [a, b]: the first root of the (m-1)-th
  * derivative there, if the polynomial vanishes at it to within its
- * evaluation error (a small multiple of d eps sum |c_i| B_i(x)). */
+ * evaluation error (a small multiple of d eps sum |c_i| B_i(x)). A failure
+ * is kept in mm, and an attempt that must fail the same way is skipped. */
 static int multiple_root(int d, const double *c, int m, double a, double b,
-                         double tol, double *root)
+                         double tol, mult_memo *mm, double *root)
 {
     double dc[AS_MAX_DEGREE + 1], w[AS_MAX_DEGREE + 1];
     int k = d;
+    a = fmax(0, a);
+    b = fmin(1, b);
+    if (!(b > a) || memo_fails(mm, m, a, b))
+        return 0;
+    *mm = (mult_memo){m, a, b, NAN};
     memcpy(dc, c, (size_t)(d + 1) * sizeof *dc);
     for (int r = 1; r < m && k > 1; r++, k--) {
         as_bern_derivative(k, dc, w);
         memcpy(dc, w, (size_t)k * sizeof *dc);
     }
-    a = fmax(0, a);
-    b = fmin(1, b);
-    if (!(b > a))
-        return 0;
     as_bern_restrict(k, dc, a, b, w);
     as_root_opts plain = {.method = AS_ROOT_BEZIER, .no_multiplicity = 1};
     as_root_info info;
@@ -191,6 +210,7 @@ static int multiple_root(int d, const double *c, int m, double a, double b,
         AS_ROOT_FOUND)
         return 0;
     double x = a + t * (b - a), ac[AS_MAX_DEGREE + 1];
+    mm->x = x;
     for (int i = 0; i <= d; i++)
         ac[i] = fabs(c[i]);
     if (!(fabs(as_bern_eval(d, c, x)) <= 8.0 * d * 2.2e-16 *
@@ -206,8 +226,8 @@ static int multiple_root(int d, const double *c, int m, double a, double b,
  * estimated multiplicity, and the root if the derivative confirms it. */
 static int try_multiple(int d, const double *c, int n, const double *cp,
                         const double *xi, double a0, double span, double x,
-                        double step, double ratio, double tol, double *root,
-                        int *found)
+                        double step, double ratio, double tol, mult_memo *mm,
+                        double *root, int *found)
 {
     /* Distance still to go if the steps keep shrinking by `ratio`. */
     double reach = 8 * fabs(step) / (1 - fmin(fmax(ratio, 0), 0.95)), last;
@@ -218,7 +238,7 @@ static int try_multiple(int d, const double *c, int n, const double *cp,
     m = AS_MIN(m, d);
     double pad = 4 * fabs(step) + (last - x);
     *found = multiple_root(d, c, m, a0 + span * (x - pad),
-                           a0 + span * (last + pad), tol, root);
+                           a0 + span * (last + pad), tol, mm, root);
     return m;
 }
 
@@ -227,6 +247,7 @@ static as_root_result root_knot(int d, const double *c, const as_root_opts *o,
                                 as_root_info *info)
 {
     spline s;
+    mult_memo mm = {0};
     spline_from_bernstein(&s, d, c);
     double x = 0, prev = NAN, step = NAN;
     for (int it = 0; it < max_iter; it++) {
@@ -251,7 +272,7 @@ static as_root_result root_knot(int d, const double *c, const as_root_opts *o,
             int found;
             info->multiplicity =
                 try_multiple(d, c, s.n, s.c, s.xi, 0, 1, x, x - prev,
-                             fabs((x - prev) / step), tol, root, &found);
+                             fabs((x - prev) / step), tol, &mm, root, &found);
             if (found)
                 return AS_ROOT_FOUND;
         }
@@ -283,6 +304,7 @@ static as_root_result root_bezier(int d, const double *c,
     double l[AS_MAX_DEGREE + 1], r[AS_MAX_DEGREE + 1];
     int sp = 0, k = 0;
     double a = 0, b = 1, prev = NAN, step = NAN, x = 0;
+    mult_memo mm = {0};
     for (int i = 0; i <= d; i++)
         xi[i] = (double)i / d;
     memcpy(cc, c, (size_t)(d + 1) * sizeof *cc);
@@ -313,7 +335,7 @@ static as_root_result root_bezier(int d, const double *c,
             info->multiplicity =
                 try_multiple(d, c, d + 1, cc, xi, a, b - a, xl,
                              (x - prev) / (b - a), fabs((x - prev) / step),
-                             tol, root, &found);
+                             tol, &mm, root, &found);
             if (found)
                 return AS_ROOT_FOUND;
         }

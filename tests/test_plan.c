@@ -420,6 +420,41 @@ static void test_retrace_matches_reference(void **state)
     as_scene_free(&s);
 }
 
+/* The re-trace's normals: the program differentiated forward agrees
+ * with the expanded gradient (an independent computation from the
+ * expanded coefficients) to rounding, relative to the gradient terms'
+ * magnitudes, and its value with the program's own. The equations use
+ * bindings (store and load), powers, negation and subtraction. */
+static void test_program_gradient(void **state)
+{
+    (void)state;
+    static const char *const eqs[] = {
+        "x2 = x^2\ny2 = y^2\n(((32*x2 - 48)*x2 + 18)*x2 - 1) + "
+        "(((32*y2 - 48)*y2 + 18)*y2 - 1) - z^6 + 1",
+        "a = x - 2*y\nb = -(z + 0.5)\na^3*b^2 - (x*y*z)^2 + 3*a*b - 7",
+        "(x^2 + y^2 + z^2 - 1)^4 - x*(y - z)^5",
+    };
+    for (size_t e = 0; e < sizeof eqs / sizeof *eqs; e++) {
+        as_equation *eq = tu_parse(eqs[e]);
+        double *work = malloc(as__program_work_size(&eq->prog) * sizeof *work);
+        assert_non_null(work);
+        for (int k = 0; k < 50; k++) {
+            double p[3] = {sin(1.3 * k) * 1.2, cos(0.7 * k + e),
+                           sin(0.37 * k * k) * 0.9},
+                   fg[4], g[3];
+            double ax = fabs(p[0]), ay = fabs(p[1]), az = fabs(p[2]);
+            as__program_gradient(&eq->prog, p, work, fg);
+            double v = as_equation_gradient(eq, p, g);
+            TU_CLOSE(fg[0], v, 1e-13, as__poly_eval_abs(&eq->poly, ax, ay, az));
+            for (int a = 0; a < 3; a++)
+                TU_CLOSE(fg[1 + a], g[a], 1e-13,
+                         as__poly_eval_abs(&eq->grad[a], ax, ay, az));
+        }
+        free(work);
+        as_equation_destroy(eq);
+    }
+}
+
 /* A zero equation is refused; a nonzero constant plans no slot. */
 static void test_constant_and_zero(void **state)
 {
@@ -488,6 +523,7 @@ int main(void)
         cmocka_unit_test(test_precision_and_splitting),
         cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
+        cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
     };
