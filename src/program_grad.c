@@ -65,15 +65,13 @@ void as__program_gradient(const as_program *p, const double x[3],
             sp--;
             break;
         case AS_OP_ADD:
+        case AS_OP_SUB: { /* a - b as a + (-b): exact */
+            double sign = p->ops[o].op == AS_OP_ADD ? 1 : -1;
             for (int i = 0; i < DUAL; i++)
-                top[i - DUAL] += top[i];
+                top[i - DUAL] += sign * top[i];
             sp--;
             break;
-        case AS_OP_SUB:
-            for (int i = 0; i < DUAL; i++)
-                top[i - DUAL] -= top[i];
-            sp--;
-            break;
+        }
         case AS_OP_MUL:
             dual_mul(top - DUAL, top);
             sp--;
