@@ -104,7 +104,12 @@ typedef struct as_program {
 as_status as__program_emit(as_program *p, int op, int arg);
 as_status as__program_const(as_program *p, double v);
 void as__program_truncate(as_program *p, int nops);
+/* Shares repeated subexpressions (program_share.c), then checks the
+ * stack. */
 as_status as__program_finish(as_program *p);
+/* Rewrites p with each distinct subexpression computed once; values are
+ * bit for bit the same. */
+as_status as__program_share(as_program *p);
 void as__program_free(as_program *p);
 /* Doubles of work space for one batch. */
 size_t as__program_work_size(const as_program *p);

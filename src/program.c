@@ -38,6 +38,9 @@ void as__program_truncate(as_program *p, int nops)
 
 as_status as__program_finish(as_program *p)
 {
+    as_status st = as__program_share(p);
+    if (st != AS_OK)
+        return st;
     int depth = 0, maxd = 0;
     for (int i = 0; i < p->nops; i++) {
         switch (p->ops[i].op) {
