@@ -514,6 +514,8 @@ typedef struct as_render_stats {
     int uncertain_pixels;   /* float answers within rounding of wrong      */
     int retraced_pixels;    /* of those, traced again in double (AUTO)     */
     double t_retrace_ms;    /* that tracing, on the CPU (part of t_gpu_ms) */
+    int ball_pixels;        /* of those, traced in ball arithmetic where
+                               double could not vouch for its answer      */
     as_precision precision; /* the precision the frame was drawn in        */
     int singular_pixels;    /* with singularities on: pixels flagged       */
     double iterations_per_pixel; /* with opts.profile: root-finder

@@ -36,11 +36,6 @@
 #include <time.h>
 #include <unistd.h>
 
-/* Most subintervals one ray may visit before it is called ambiguous. */
-#define MAX_NODES 20000
-/* Deepest bisection: 2^-MAX_LEVEL is below any tolerance accepted. */
-#define MAX_LEVEL 64
-
 typedef struct frame {
     const as_scene *scene;
     as_clip clip;
@@ -51,7 +46,6 @@ typedef struct frame {
     arb_ptr K[2];         /* per n: (d+1) packed arrays; [0] rounded to
                              prec, [1] at full precision              */
     slong koff[AS_MAX_DEGREE + 2]; /* K_n at K + koff[n], len koff[n+1]-koff[n] */
-    arb_ptr bern;         /* C(i,k)/C(d,k), row i, k <= i             */
     /* outputs */
     double *w, *err;
     float *normal;
@@ -204,48 +198,20 @@ static void gather(frame *Fm, arb_srcptr Hc)
     }
 }
 
-/* C(i,k)/C(d,k): monomial on [0,1] to Bernstein. */
-static void bern_matrix(frame *Fm)
-{
-    int n = Fm->d + 1;
-    Fm->bern = _arb_vec_init((slong)n * n);
-    fmpq_t q;
-    fmpz_t a, b;
-    fmpq_init(q);
-    fmpz_init(a);
-    fmpz_init(b);
-    for (int i = 0; i < n; i++)
-        for (int k = 0; k <= i; k++) {
-            fmpz_bin_uiui(a, (ulong)i, (ulong)k);
-            fmpz_bin_uiui(b, (ulong)Fm->d, (ulong)k);
-            fmpq_set_fmpz_frac(q, a, b);
-            arb_set_fmpq(Fm->bern + (slong)i * n + k, q, 2 * Fm->prec + 64);
-        }
-    fmpq_clear(q);
-    fmpz_clear(a);
-    fmpz_clear(b);
-}
-
 /* ---- one ray ---- */
 
 typedef struct ray_ws {
-    arb_ptr ab, apow, bpow, q, B, lvl, tmp;
-    arb_t x, y;
-    int nodes;
+    arb_ptr ab, apow, bpow;
+    as__isolator iso;     /* iso.q: the ray's polynomial on [0, 1]   */
 } ray_ws;
 
-static void ws_init(ray_ws *ws, int d)
+static void ws_init(ray_ws *ws, int d, slong bern_prec)
 {
     int n = d + 1;
     ws->ab = _arb_vec_init((slong)n * (n + 1) / 2);
     ws->apow = _arb_vec_init(n);
     ws->bpow = _arb_vec_init(n);
-    ws->q = _arb_vec_init(n);
-    ws->B = _arb_vec_init(n);
-    ws->lvl = _arb_vec_init((slong)2 * (MAX_LEVEL + 2) * n);
-    ws->tmp = _arb_vec_init(n);
-    arb_init(ws->x);
-    arb_init(ws->y);
+    as__iso_init(&ws->iso, d, bern_prec);
 }
 
 static void ws_clear(ray_ws *ws, int d)
@@ -254,12 +220,7 @@ static void ws_clear(ray_ws *ws, int d)
     _arb_vec_clear(ws->ab, (slong)n * (n + 1) / 2);
     _arb_vec_clear(ws->apow, n);
     _arb_vec_clear(ws->bpow, n);
-    _arb_vec_clear(ws->q, n);
-    _arb_vec_clear(ws->B, n);
-    _arb_vec_clear(ws->lvl, (slong)2 * (MAX_LEVEL + 2) * n);
-    _arb_vec_clear(ws->tmp, n);
-    arb_clear(ws->x);
-    arb_clear(ws->y);
+    as__iso_clear(&ws->iso);
 }
 
 /* The image-plane offsets (a, b) of pixel (p, q): camera.c's rays. */
@@ -276,19 +237,20 @@ static void ray_poly(const frame *Fm, ray_ws *ws, int hi, double a, double b,
 {
     int d = Fm->d;
     arb_srcptr K = Fm->K[hi];
-    arb_set_d(ws->x, a);
-    arb_set_d(ws->y, b);
+    arb_ptr q = ws->iso.q;
+    arb_set_d(ws->iso.x, a);
+    arb_set_d(ws->iso.y, b);
     arb_one(ws->apow);
     arb_one(ws->bpow);
     for (int j = 1; j <= d; j++) {
-        arb_mul(ws->apow + j, ws->apow + j - 1, ws->x, prec);
-        arb_mul(ws->bpow + j, ws->bpow + j - 1, ws->y, prec);
+        arb_mul(ws->apow + j, ws->apow + j - 1, ws->iso.x, prec);
+        arb_mul(ws->bpow + j, ws->bpow + j - 1, ws->iso.y, prec);
     }
     for (int j = 0; j <= d; j++)
         for (int k = 0; j + k <= d; k++)
             arb_mul(ws->ab + jk_index(j, k), ws->apow + j, ws->bpow + k, prec);
     for (int n = 0; n <= d; n++)
-        arb_dot(ws->q + n, NULL, 0, K + Fm->koff[n], 1, ws->ab, 1,
+        arb_dot(q + n, NULL, 0, K + Fm->koff[n], 1, ws->ab, 1,
                 Fm->koff[n + 1] - Fm->koff[n], prec);
     /* s = s_near + span (w0 + t (w1 - w0)) = alpha + beta t */
     double sn = Fm->fr.depth_near, span = Fm->fr.depth_far - sn;
@@ -304,154 +266,28 @@ static void ray_poly(const frame *Fm, ray_ws *ws, int hi, double a, double b,
     arb_mul(alpha, alpha, pw, prec);
     arb_set_d(pw, sn);
     arb_add(alpha, alpha, pw, prec);
-    _arb_poly_taylor_shift(ws->q, alpha, d + 1, prec);
+    _arb_poly_taylor_shift(q, alpha, d + 1, prec);
     arb_one(pw);
     for (int n = 1; n <= d; n++) {
         arb_mul(pw, pw, beta, prec);
-        arb_mul(ws->q + n, ws->q + n, pw, prec);
+        arb_mul(q + n, q + n, pw, prec);
     }
     arb_clear(alpha);
     arb_clear(beta);
     arb_clear(pw);
 }
 
-/* Sign of a ball: +1, -1, or 0 when it contains zero. */
-static int ball_sign(const arb_t x)
-{
-    return arb_is_positive(x) ? 1 : arb_is_negative(x) ? -1 : 0;
-}
-
-/* Sign of q at t. */
-static int sign_at(const frame *Fm, ray_ws *ws, double t, slong prec)
-{
-    arb_set_d(ws->x, t);
-    _arb_poly_evaluate(ws->y, ws->q, Fm->d + 1, ws->x, prec);
-    return ball_sign(ws->y);
-}
-
-typedef struct ray_result {
-    int status;          /* as_exact_result                            */
-    double t0, t1;       /* the root lies in [t0, t1] (hit), the
-                            candidate interval (ambiguous)            */
-} ray_result;
-
-/* Exactly one root in (lo, hi) with sign(q(lo)) = slo: bisect on signs. */
-static void refine(const frame *Fm, ray_ws *ws, double lo, double hi, int slo,
-                   double tol_t, slong prec, ray_result *r)
-{
-    while (hi - lo > tol_t) {
-        double mid = 0.5 * (lo + hi);
-        int s = sign_at(Fm, ws, mid, prec);
-        if (s == 0) { /* within the ball of the root: bracket it closely */
-            double a = fmax(lo, mid - 0.5 * tol_t), b = fmin(hi, mid +
-                                                               0.5 * tol_t);
-            int sa = a == lo ? slo : sign_at(Fm, ws, a, prec);
-            int sb = b == hi ? -slo : sign_at(Fm, ws, b, prec);
-            if (sa == slo && sb == -slo) {
-                lo = a;
-                hi = b;
-                break;
-            }
-            *r = (ray_result){AS_EXACT_AMBIGUOUS, lo, hi};
-            return;
-        }
-        if (s == slo)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    *r = (ray_result){AS_EXACT_HIT, lo, hi};
-}
-
-/* Halves of the Bernstein coefficients B (degree d) at 1/2. */
-static void split_half(int d, arb_srcptr B, arb_ptr left, arb_ptr right,
-                       arb_ptr tmp, slong prec)
-{
-    _arb_vec_set(tmp, B, d + 1);
-    for (int r = 0; r <= d; r++) {
-        arb_set(left + r, tmp);
-        arb_set(right + d - r, tmp + d - r);
-        for (int i = 0; i < d - r; i++) {
-            arb_add(tmp + i, tmp + i, tmp + i + 1, prec);
-            arb_mul_2exp_si(tmp + i, tmp + i, -1);
-        }
-    }
-}
-
-/* The tiny interval [t0, t1] is not excluded and all before it is. */
-static void tiny(const frame *Fm, ray_ws *ws, arb_srcptr B, double t0,
-                 double t1, double tol_t, slong prec, ray_result *r)
-{
-    int d = Fm->d, s0 = ball_sign(B), s1 = ball_sign(B + d);
-    if (s0 != 0 && s1 == -s0) {
-        *r = (ray_result){AS_EXACT_HIT, t0, t1};
-        return;
-    }
-    double t2 = fmin(1, t0 + tol_t);
-    if (s0 != 0 && t2 > t1 && sign_at(Fm, ws, t2, prec) == -s0) {
-        *r = (ray_result){AS_EXACT_HIT, t0, t2};
-        return;
-    }
-    *r = (ray_result){AS_EXACT_AMBIGUOUS, t0, t1};
-}
-
-/* First root in [t0, t1] from Bernstein coefficients B at level lv;
- * 0 if certainly none, 1 with r filled. */
-static int first_root(const frame *Fm, ray_ws *ws, arb_srcptr B, int lv,
-                      double t0, double t1, double tol_t, slong prec,
-                      ray_result *r)
-{
-    int d = Fm->d, n = d + 1, pos = 1, neg = 1, known = 1, var = 0, last = 0;
-    for (int i = 0; i <= d; i++) {
-        int s = ball_sign(B + i);
-        pos &= s > 0;
-        neg &= s < 0;
-        known &= s != 0;
-        if (s && last && s != last)
-            var++;
-        if (s)
-            last = s;
-    }
-    if (pos || neg)
-        return 0;
-    if (known && var == 1) {
-        refine(Fm, ws, t0, t1, ball_sign(B), tol_t, prec, r);
-        return 1;
-    }
-    if (t1 - t0 <= tol_t) {
-        tiny(Fm, ws, B, t0, t1, tol_t, prec, r);
-        return 1;
-    }
-    if (lv >= MAX_LEVEL || ++ws->nodes > MAX_NODES) { /* too costly to say */
-        *r = (ray_result){AS_EXACT_AMBIGUOUS, t0, t1};
-        return 1;
-    }
-    arb_ptr left = ws->lvl + (slong)2 * lv * n, right = left + n;
-    split_half(d, B, left, right, ws->tmp, prec);
-    double tm = 0.5 * (t0 + t1);
-    if (first_root(Fm, ws, left, lv + 1, t0, tm, tol_t, prec, r))
-        return 1;
-    return first_root(Fm, ws, right, lv + 1, tm, t1, tol_t, prec, r);
-}
-
 /* Solve one ray at precision prec (K[hi]); r->status AS_EXACT_MISS if none. */
 static void solve_ray(const frame *Fm, ray_ws *ws, int hi, double a, double b,
-                      double w0, double w1, slong prec, ray_result *r)
+                      double w0, double w1, slong prec, as__iso_result *r)
 {
-    int n = Fm->d + 1;
     ray_poly(Fm, ws, hi, a, b, w0, w1, prec);
-    for (int i = 0; i < n; i++)
-        arb_dot(ws->B + i, NULL, 0, Fm->bern + (slong)i * n, 1, ws->q, 1,
-                i + 1, prec);
-    ws->nodes = 0;
-    double tol_t = Fm->tol / (w1 - w0);
-    if (!first_root(Fm, ws, ws->B, 0, 0, 1, tol_t, prec, r))
-        *r = (ray_result){AS_EXACT_MISS, 0, 0};
+    as__iso_solve(&ws->iso, Fm->tol / (w1 - w0), prec, r);
 }
 
 /* ---- pixels ---- */
 
-static void record(frame *Fm, size_t idx, int p, int q, const ray_result *r,
+static void record(frame *Fm, size_t idx, int p, int q, const as__iso_result *r,
                    double w0, double w1)
 {
     Fm->status[idx] = (uint8_t)r->status;
@@ -487,7 +323,7 @@ static void pixel(frame *Fm, ray_ws *ws, int p, int q)
 {
     size_t idx = (size_t)q * Fm->fr.width + p;
     double nn[3], ff[3], w0, w1, a, b;
-    ray_result r = {AS_EXACT_MISS, 0, 0};
+    as__iso_result r = {AS_EXACT_MISS, 0, 0};
     as_frustum_ray(&Fm->fr, p, q, nn, ff);
     if (Fm->fr.empty || !as_clip_interval(&Fm->clip, nn, ff, &w0, &w1)) {
         record(Fm, idx, p, q, &r, 0, 1);
@@ -506,7 +342,7 @@ static void *worker(void *arg)
 {
     frame *Fm = arg;
     ray_ws ws;
-    ws_init(&ws, Fm->d);
+    ws_init(&ws, Fm->d, 2 * Fm->prec + 64);
     int q;
     while ((q = atomic_fetch_add(&Fm->next_row, 1)) < Fm->fr.height)
         for (int p = 0; p < Fm->fr.width; p++)
@@ -557,19 +393,15 @@ static as_status setup(frame *Fm, const arb_ptr coef, double *t_ms)
                2 * Fm->prec + 64, H);
     gather(Fm, H);
     _arb_vec_clear(H, size);
-    bern_matrix(Fm);
     *t_ms = now_ms() - t;
     return AS_OK;
 }
 
 static void frame_free(frame *Fm)
 {
-    int n = Fm->d + 1;
     for (int r = 0; r < 2; r++)
         if (Fm->K[r])
             _arb_vec_clear(Fm->K[r], Fm->koff[Fm->d + 1]);
-    if (Fm->bern)
-        _arb_vec_clear(Fm->bern, (slong)n * n);
 }
 
 /* A constant equation: no surface, or every point. */
@@ -578,7 +410,7 @@ static as_status render_constant(frame *Fm, arb_srcptr coef)
     if (arb_is_zero(coef))
         return as__fail(AS_ERR_ARG, "the equation is identically zero "
                         "(every point is on it)");
-    ray_result miss = {AS_EXACT_MISS, 0, 0};
+    as__iso_result miss = {AS_EXACT_MISS, 0, 0};
     for (int q = 0; q < Fm->fr.height; q++)
         for (int p = 0; p < Fm->fr.width; p++)
             record(Fm, (size_t)q * Fm->fr.width + p, p, q, &miss, 0, 1);

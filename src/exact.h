@@ -24,4 +24,31 @@
 as_status as__exact_expand(const char *text, const as_param *params,
                            int nparams, arb_ptr *coef, int *deg, int *exact);
 
+/* Isolation of the first root in [0, 1] of q(t) = sum q[k] t^k, a
+ * polynomial of degree d with ball coefficients (exact_roots.c; the method
+ * at the top of exact.c). Work space of one thread. */
+typedef struct as__isolator {
+    int d;
+    arb_ptr q;            /* the caller's monomial coefficients, d+1    */
+    arb_ptr B, lvl, tmp;  /* Bernstein coefficients, their halves      */
+    arb_ptr bern;         /* C(i,k)/C(d,k), row i, k <= i               */
+    arb_t x, y;           /* scratch (also the caller's)                */
+    int nodes;
+} as__isolator;
+
+typedef struct as__iso_result {
+    int status;           /* as_exact_result                            */
+    double t0, t1;        /* the root lies in [t0, t1] (hit), the
+                             candidate interval (ambiguous)            */
+} as__iso_result;
+
+/* bern_prec: the bits of the conversion to Bernstein form (its rationals
+ * are rounded to that). */
+void as__iso_init(as__isolator *I, int d, slong bern_prec);
+void as__iso_clear(as__isolator *I);
+/* The first root of I->q in [0, 1], isolated to width tol_t, at prec
+ * bits; r->status AS_EXACT_MISS if there is certainly none. */
+void as__iso_solve(as__isolator *I, double tol_t, slong prec,
+                   as__iso_result *r);
+
 #endif

@@ -232,10 +232,26 @@ void as__slab_half(int d, const double *g, const as_slab_est *e, int back,
  * wa[k]..wb[k] (global w, front to back), or -1; on a hit the unit normal.
  * work: as__retrace_work_size doubles. */
 size_t as__retrace_work_size(const as_equation *eq);
+/* Fills the part of a work space that does not change from ray to ray. */
+void as__retrace_work_init(const as_equation *eq, double *work);
+/* A ray whose double answer the rounding bounds cannot vouch for (see
+ * docs/DESIGN.md, "The ball fall-back") is traced in ball arithmetic with
+ * *ball, created on first use (the caller destroys it, in the same
+ * thread), and *balled set to 1; ball NULL keeps the double answer. */
+typedef struct as__ball_ray as__ball_ray;
 double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
                        const as_clip *clip, double px, double py, int nint,
                        const double *wa, const double *wb, double *work,
-                       double normal[3]);
+                       as__ball_ray **ball, int *balled, double normal[3]);
+/* The ball fall-back (exact_ray.c): its work space for eq's program. */
+as_status as__ball_ray_create(const as_equation *eq, as__ball_ray **out);
+void as__ball_ray_destroy(as__ball_ray *B);
+/* The first root of f(n + w dir) for w in [a, b], isolated to width tol
+ * in ball arithmetic: returns AS_EXACT_HIT (*w set), AS_EXACT_MISS, or
+ * AS_EXACT_AMBIGUOUS (undecided at every precision tried). */
+int as__ball_ray_first(as__ball_ray *B, const as_equation *eq,
+                       const double n[3], const double dir[3], double a,
+                       double b, double tol, double *w);
 /* Up to S slabs wa[k]..wb[k], front to back, covering the occupied bins
  * of a tile in about equal shares; returns how many. */
 int as__slabs_fit(const as_tile *t, uint64_t occ, int S, double *wa,
@@ -444,10 +460,12 @@ int as__plan_row_len(int d);
 /* The pixels pixels[0..n-1] (x | y << 16) of a frame planned in pl,
  * traced again in double from f over their tiles' live slabs
  * (as__retrace_ray), each as a patch of four words: the pixel, the
- * depth's bits (-1 for a miss), RGBA8 shaded with style, 0 (retrace.c). */
+ * depth's bits (-1 for a miss), RGBA8 shaded with style, 0 (retrace.c);
+ * *balled: how many of them the ball fall-back traced. */
 as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              const as_frustum *fr, const as_clip *clip,
                              const as_style *style, size_t n,
-                             const uint32_t *pixels, uint32_t *patches);
+                             const uint32_t *pixels, uint32_t *patches,
+                             size_t *balled);
 
 #endif /* ALGSURF_INTERNAL_H */

@@ -668,8 +668,11 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     uint32_t *list = r->retrace, *patches = list + count;
     gl->GetBufferSubData(ssbo, 16, (GLsizeiptr)count * sizeof *list, list);
     double t0 = now_ms();
+    size_t balled = 0;
     as_status st = as__retrace_pixels(pl, in->eq, &r->fr, in->clip,
-                                      in->style, count, list, patches);
+                                      in->style, count, list, patches,
+                                      &balled);
+    stats->ball_pixels = (int)balled;
     stats->t_retrace_ms = now_ms() - t0;
     if (st != AS_OK)
         return st;

@@ -3,7 +3,11 @@
  * inside the clip region and the tile's slabs is interpolated at d+1
  * Chebyshev points of each piece, and a piece whose interpolant misses f
  * at check points by more than a tolerance is halved (down to a limit)
- * before its first root is sought. docs/DESIGN.md ("Uncertain pixels").
+ * before its first root is sought. Each answer is then checked against a
+ * rounding bound of f's evaluation carried through the interpolation; a
+ * ray the bound cannot vouch for is traced in ball arithmetic instead
+ * (exact_ray.c). docs/DESIGN.md ("Uncertain pixels", "The ball
+ * fall-back").
  */
 #include "internal.h"
 
@@ -15,14 +19,41 @@
 
 /* Halvings of a piece at most (2^12 pieces per interval). */
 #define RETRACE_DEPTH 12
-/* Interpolation error allowed, relative to the piece's largest
- * coefficient. */
-#define RETRACE_TOL 1e-9
+/* Interpolation error at the check points, relative to the piece's
+ * largest coefficient, above which a piece is halved untried. */
+#define RETRACE_TOL 1e-6
+/* Half-width in w of the bracket a double root must be certain in. */
+#define CHECK_BRACKET_W 1e-6
+/* Halvings, and pieces, of the check that a polygon hides no root. */
+#define CHECK_DEPTH 10
+#define CHECK_PIECES 64
+/* Width in w the ball fall-back isolates the root to. */
+#define BALL_TOL_W 1e-12
+
+/* The work space: the m = d+3 points' x, y, z and f (and one spare row),
+ * the Bernstein basis at the d+1 nodes (as__retrace_work_init), and the
+ * program's stacks (as__program_eval's, or abs_bound's). */
+static size_t basis_at(int d)
+{
+    return 5 * (size_t)(d + 3);
+}
+
+static size_t stacks_at(int d)
+{
+    return basis_at(d) + (size_t)(d + 1) * (d + 1);
+}
 
 size_t as__retrace_work_size(const as_equation *eq)
 {
-    int n = eq->poly.deg + 3; /* d+1 nodes and two check points */
-    return 4 * (size_t)n + as__program_work_size(&eq->prog);
+    return stacks_at(eq->poly.deg) + as__program_work_size(&eq->prog);
+}
+
+void as__retrace_work_init(const as_equation *eq, double *work)
+{
+    int d = eq->poly.deg;
+    const as_colloc *col = as_colloc_get(d);
+    for (int r = 0; r <= d; r++)
+        as_bern_basis(d, col->t[r], work + basis_at(d) + (size_t)r * (d + 1));
 }
 
 typedef struct ray_ctx {
@@ -30,27 +61,119 @@ typedef struct ray_ctx {
     double n[3], dir[3];
     double *work;
     as_root_opts ro;
+    int doubt; /* an answer the rounding bound cannot vouch for */
 } ray_ctx;
 
-/* Bernstein coefficients of f on the ray's piece [a, b] (global w); the
- * return value is the interpolation error at two check points relative
- * to the largest coefficient. */
+#define U_DBL (0.5 * 2.220446049250313e-16) /* unit roundoff */
+
+/* (A, k) of a product: the magnitudes multiply, the rounding counts add
+ * and the product's own rounding is one more. */
+static inline void mul_abs(double *a, double *k, double b, double kb)
+{
+    *a *= b;
+    *k += kb + 1;
+}
+
+/* A bound on |fl(f(x)) - f(x)|, f(x) the program's exact value and fl its
+ * value in double, for every point x with |x_i| <= ax[i]: by induction
+ * over the operations, a value computed with k roundings from exact
+ * operands is within gamma_k = k u / (1 - k u) of it relative to A, the
+ * program run on |x| and |constants| with subtraction as addition (A
+ * grows with each |x_i|, so the largest |x_i| bound it everywhere):
+ * sums take the larger k plus one, products the sum plus one, constants
+ * one (they are rounded). stack: 2 (max_stack + nslots) doubles. */
+static double abs_bound(const as_program *p, const double ax[3],
+                        double *stack)
+{
+    int rows = p->max_stack + p->nslots, sp = 0;
+    double *A = stack, *K = stack + rows, *sa = A + p->max_stack;
+    double *sk = K + p->max_stack;
+    for (int o = 0; o < p->nops; o++) {
+        int arg = p->ops[o].arg, t = sp - 1;
+        switch (p->ops[o].op) {
+        case AS_OP_CONST:
+            A[sp] = fabs(p->consts[arg]);
+            K[sp++] = 1;
+            break;
+        case AS_OP_VAR:
+            A[sp] = ax[arg];
+            K[sp++] = 0;
+            break;
+        case AS_OP_LOAD:
+            A[sp] = sa[arg];
+            K[sp++] = sk[arg];
+            break;
+        case AS_OP_STORE:
+            sa[arg] = A[t];
+            sk[arg] = K[t];
+            sp--;
+            break;
+        case AS_OP_ADD:
+        case AS_OP_SUB:
+            A[t - 1] += A[t];
+            K[t - 1] = fmax(K[t - 1], K[t]) + 1;
+            sp--;
+            break;
+        case AS_OP_MUL:
+            mul_abs(&A[t - 1], &K[t - 1], A[t], K[t]);
+            sp--;
+            break;
+        case AS_OP_NEG:
+            break;
+        case AS_OP_POW: { /* powi's squarings */
+            double b = A[t], kb = K[t], r = 1, kr = -1; /* r = 1: exact */
+            for (int k = arg; k; k >>= 1) {
+                if (k & 1) {
+                    if (kr < 0) {
+                        r = b;
+                        kr = kb;
+                    } else
+                        mul_abs(&r, &kr, b, kb);
+                }
+                if (k > 1)
+                    mul_abs(&b, &kb, b, kb);
+            }
+            A[t] = r;
+            K[t] = kr;
+            break;
+        }
+        }
+    }
+    double ku = K[0] * U_DBL;
+    if (!(ku < 0.5))
+        return INFINITY;
+    /* gamma_k, and a margin for A's own rounding (a relative gamma_k) */
+    return ku / (1 - ku) * A[0] * (1 + 2 * ku / (1 - ku));
+}
+
+/* The ray's point at global w. */
+static void ray_point(const ray_ctx *R, double w, double x[3])
+{
+    for (int i = 0; i < 3; i++)
+        x[i] = R->n[i] + w * R->dir[i];
+}
+
+/* Bernstein coefficients of f on the ray's piece [a, b] (global w), with
+ * f's values left in the work space; the return value
+ * is the interpolation error at two check points relative to the largest
+ * coefficient. */
 static double piece_coeffs(ray_ctx *R, double a, double b, double *c)
 {
     int d = R->eq->poly.deg, n = d + 1, m = n + 2;
     const as_colloc *col = as_colloc_get(d);
-    double *x = R->work, *y = x + m, *z = y + m, *v = z + m, *pw = v + m;
+    double *x = R->work, *y = x + m, *z = y + m, *v = z + m;
     double t[AS_MAX_DEGREE + 3];
     memcpy(t, col->t, (size_t)n * sizeof *t);
     t[n] = 0.25 * (col->t[0] + col->t[1]); /* off the nodes */
     t[n + 1] = 0.5 * (col->t[d / 2] + col->t[d / 2 + 1]);
     for (int r = 0; r < m; r++) {
-        double w = a + t[r] * (b - a);
-        x[r] = R->n[0] + w * R->dir[0];
-        y[r] = R->n[1] + w * R->dir[1];
-        z[r] = R->n[2] + w * R->dir[2];
+        double p[3];
+        ray_point(R, a + t[r] * (b - a), p);
+        x[r] = p[0];
+        y[r] = p[1];
+        z[r] = p[2];
     }
-    as__equation_eval_points(R->eq, m, x, y, z, pw, v);
+    as__equation_eval_points(R->eq, m, x, y, z, R->work + stacks_at(d), v);
     double cmax = 0;
     for (int k = 0; k < n; k++) {
         double s = 0;
@@ -59,26 +182,129 @@ static double piece_coeffs(ray_ctx *R, double a, double b, double *c)
         c[k] = s;
         cmax = fmax(cmax, fabs(s));
     }
-    double e = 0;
+    double err = 0;
     for (int r = n; r < m; r++)
-        e = fmax(e, fabs(as_bern_eval(d, c, t[r]) - v[r]));
-    if (!isfinite(e) || !isfinite(cmax))
+        err = fmax(err, fabs(as_bern_eval(d, c, t[r]) - v[r]));
+    if (!isfinite(err) || !isfinite(cmax))
         return INFINITY;
-    return cmax > 0 ? e / cmax : 0;
+    return cmax > 0 ? err / cmax : 0;
 }
 
-/* First root in [a, b] (global w), or -1; halves pieces the interpolant
- * cannot follow. */
+/* A bound on |p - q| over the piece [a, b], p f's ray polynomial there
+ * and q = sum c_k B_k the interpolant: p - q has degree d, so it is at
+ * most the Lebesgue constant of the d+1 Chebyshev nodes (Rivlin: below
+ * (2/pi) ln(d+1) + 1) times its largest value at the nodes, and there it
+ * is at most f's rounding bound (abs_bound) plus q's measured residual
+ * (and the rounding of measuring it). The values are piece_coeffs'. */
+static double interp_bound(ray_ctx *R, double a, double b, const double *c,
+                           double cmax)
+{
+    int d = R->eq->poly.deg, n = d + 1, m = n + 2;
+    const double *v = R->work + 3 * m, *basis = R->work + basis_at(d);
+    double pa[3], pb[3], ax[3];
+    ray_point(R, a, pa);
+    ray_point(R, b, pb);
+    for (int i = 0; i < 3; i++) /* |x_i| is largest at an end */
+        ax[i] = fmax(fabs(pa[i]), fabs(pb[i]));
+    double worst = 0;
+    for (int r = 0; r < n; r++) {
+        double q = 0;
+        for (int k = 0; k < n; k++)
+            q += basis[r * n + k] * c[k];
+        worst = fmax(worst, fabs(q - v[r]));
+    }
+    worst += abs_bound(&R->eq->prog, ax, R->work + stacks_at(d));
+    double lebesgue = 2 / M_PI * log(d + 1.0) + 1;
+    return lebesgue * (worst + 4 * (d + 1) * U_DBL * cmax);
+}
+
+/* f's sign at global w where its rounding bound makes it certain, else 0. */
+static int certain_sign(ray_ctx *R, double w)
+{
+    double p[3], ax[3], v;
+    ray_point(R, w, p);
+    for (int i = 0; i < 3; i++)
+        ax[i] = fabs(p[i]);
+    double *stack = R->work + stacks_at(R->eq->poly.deg);
+    as__equation_eval_points(R->eq, 1, &p[0], &p[1], &p[2], stack, &v);
+    double e = abs_bound(&R->eq->prog, ax, stack);
+    return v > e ? 1 : v < -e ? -1 : 0;
+}
+
+/* 1 if the polygon c, within margin of f's, proves no root: every piece
+ * of at most CHECK_DEPTH halvings has one strict sign beyond the margin. */
+static int no_root(int d, const double *c, double margin, int depth,
+                   int *pieces)
+{
+    int pos = 1, neg = 1;
+    for (int k = 0; k <= d; k++) {
+        pos &= c[k] > margin;
+        neg &= c[k] < -margin;
+    }
+    if (pos || neg)
+        return 1;
+    if (depth == 0 || --*pieces < 0)
+        return 0;
+    double l[AS_MAX_DEGREE + 1], r[AS_MAX_DEGREE + 1];
+    as_bern_subdivide(d, c, 0.5, l, r);
+    return no_root(d, l, margin, depth - 1, pieces) &&
+           no_root(d, r, margin, depth - 1, pieces);
+}
+
+/* Whether the double answer on the piece [a, b] (coefficients c, the root
+ * finder's result res at t) is certain: a miss only if q's polygon, with
+ * the margin of interp_bound, proves p has no root; a hit only if f's
+ * sign, certain at both ends of a bracket of CHECK_BRACKET_W either side
+ * of t, changes and the polygon left of the bracket proves no root there.
+ * Subdividing c takes convex combinations, so the margin carries over,
+ * plus their own rounding. */
+static int certain(ray_ctx *R, double a, double b, const double *c,
+                   as_root_result res, double t)
+{
+    int d = R->eq->poly.deg, pieces = CHECK_PIECES;
+    double cmax = 0;
+    for (int k = 0; k <= d; k++)
+        cmax = fmax(cmax, fabs(c[k]));
+    double margin = interp_bound(R, a, b, c, cmax) +
+                    4 * (CHECK_DEPTH + 2) * (d + 1) * U_DBL * cmax;
+    if (!isfinite(margin))
+        return 0;
+    if (res == AS_ROOT_NONE)
+        return no_root(d, c, margin, CHECK_DEPTH, &pieces);
+    double h = CHECK_BRACKET_W / (b - a), t0 = fmax(0, t - h);
+    double t1 = fmin(1, t + h);
+    int s0 = certain_sign(R, a + t0 * (b - a));
+    if (s0 == 0 || certain_sign(R, a + t1 * (b - a)) != -s0)
+        return 0;
+    if (t0 <= 0)
+        return 1;
+    double left[AS_MAX_DEGREE + 1];
+    as_bern_subdivide(d, c, t0, left, NULL);
+    return no_root(d, left, margin, CHECK_DEPTH, &pieces);
+}
+
+/* First root in [a, b] (global w), or -1: the answer on the whole piece
+ * if it is certain, else on its halves (the interpolant fits a half
+ * better, down to RETRACE_DEPTH halvings; past that R->doubt is set and
+ * the search stops). An interpolant that misses f by more than
+ * RETRACE_TOL at the check points is halved without a try. */
 static double trace_piece(ray_ctx *R, double a, double b, int depth)
 {
     int d = R->eq->poly.deg;
-    double c[AS_MAX_DEGREE + 1], t;
+    double c[AS_MAX_DEGREE + 1], t = 0;
     double err = piece_coeffs(R, a, b, c);
-    if (err > RETRACE_TOL && depth < RETRACE_DEPTH) {
-        double m = 0.5 * (a + b), w = trace_piece(R, a, m, depth + 1);
-        return w >= 0 ? w : trace_piece(R, m, b, depth + 1);
+    int tried = err <= RETRACE_TOL || depth == RETRACE_DEPTH, ok = 0;
+    as_root_result res = AS_ROOT_NONE;
+    if (tried) {
+        res = as_root_first(d, c, &R->ro, &t, NULL);
+        ok = certain(R, a, b, c, res, t);
     }
-    if (as_root_first(d, c, &R->ro, &t, NULL) == AS_ROOT_NONE)
+    if (!ok && depth < RETRACE_DEPTH) {
+        double m = 0.5 * (a + b), w = trace_piece(R, a, m, depth + 1);
+        return w >= 0 || R->doubt ? w : trace_piece(R, m, b, depth + 1);
+    }
+    R->doubt |= !ok;
+    if (res == AS_ROOT_NONE)
         return -1;
     return a + t * (b - a);
 }
@@ -86,26 +312,35 @@ static double trace_piece(ray_ctx *R, double a, double b, int depth)
 double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
                        const as_clip *clip, double px, double py, int nint,
                        const double *wa, const double *wb, double *work,
-                       double normal[3])
+                       as__ball_ray **ball, int *balled, double normal[3])
 {
     ray_ctx R = {.eq = eq, .work = work, .ro = {.tol = 1e-12}};
     double f[3], a, b;
+    *balled = 0;
     as_frustum_ray(fr, px, py, R.n, f);
     for (int i = 0; i < 3; i++)
         R.dir[i] = f[i] - R.n[i];
     if (!as_clip_interval(clip, R.n, f, &a, &b))
         return -1;
     double w = -1;
-    for (int k = 0; k < nint && w < 0; k++) {
+    for (int k = 0; k < nint && w < 0 && !R.doubt; k++) {
         double lo = fmax(a, wa[k]), hi = fmin(b, wb[k]);
         if (hi > lo)
             w = trace_piece(&R, lo, hi, 0);
     }
+    if (R.doubt && ball && (*ball || as__ball_ray_create(eq, ball) ==
+                                         AS_OK)) {
+        double wb_ = -1;
+        int st = as__ball_ray_first(*ball, eq, R.n, R.dir, a, b,
+                                    BALL_TOL_W, &wb_);
+        *balled = 1;
+        if (st != AS_EXACT_AMBIGUOUS) /* else the double answer stays */
+            w = st == AS_EXACT_HIT ? wb_ : -1;
+    }
     if (w < 0)
         return -1;
     double x[3];
-    for (int i = 0; i < 3; i++)
-        x[i] = R.n[i] + w * R.dir[i];
+    ray_point(&R, w, x);
     as_equation_gradient(eq, x, normal);
     if (as__normalize(normal) == 0)
         for (int i = 0; i < 3; i++) /* singular point: face the viewer */
@@ -114,10 +349,10 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
 }
 
 /* Pixel (p, q)'s patch: its tile's live slabs as the intervals. */
-static void retrace_one(const as_plan *pl, const as_equation *eq,
-                        const as_frustum *fr, const as_clip *clip,
-                        const as_style *style, uint32_t pix, double *work,
-                        uint32_t out[4])
+static int retrace_one(const as_plan *pl, const as_equation *eq,
+                       const as_frustum *fr, const as_clip *clip,
+                       const as_style *style, uint32_t pix, double *work,
+                       as__ball_ray **ball, uint32_t out[4])
 {
     int p = (int)(pix & 0xffffu), q = (int)(pix >> 16);
     int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
@@ -130,7 +365,9 @@ static void retrace_one(const as_plan *pl, const as_equation *eq,
             wb[ns++] = sl[5];
         }
     }
-    double w = as__retrace_ray(eq, fr, clip, p, q, ns, wa, wb, work, nrm);
+    int balled;
+    double w = as__retrace_ray(eq, fr, clip, p, q, ns, wa, wb, work, ball,
+                               &balled, nrm);
     float rgb[4] = {style->background[0], style->background[1],
                     style->background[2], style->background[3]};
     if (w >= 0) {
@@ -149,6 +386,7 @@ static void retrace_one(const as_plan *pl, const as_equation *eq,
     for (int i = 0; i < 4; i++)
         out[2] |= (uint32_t)lrintf(255 * fminf(1, fmaxf(0, rgb[i])))
                   << (8 * i);
+    return balled;
 }
 
 /* One worker's share of the list: pixels first, first + stride, ... */
@@ -162,14 +400,18 @@ typedef struct retrace_job {
     uint32_t *patches;
     size_t n, first, stride;
     double *work;
+    size_t balled; /* out: pixels the ball fall-back traced */
 } retrace_job;
 
 static void *retrace_worker(void *arg)
 {
     retrace_job *j = arg;
+    as__ball_ray *ball = NULL; /* made on first use, in this thread */
     for (size_t i = j->first; i < j->n; i += j->stride)
-        retrace_one(j->pl, j->eq, j->fr, j->clip, j->style, j->pixels[i],
-                    j->work, j->patches + 4 * i);
+        j->balled += (size_t)retrace_one(j->pl, j->eq, j->fr, j->clip,
+                                         j->style, j->pixels[i], j->work,
+                                         &ball, j->patches + 4 * i);
+    as__ball_ray_destroy(ball);
     return NULL;
 }
 
@@ -191,7 +433,8 @@ static int retrace_threads(size_t n)
 as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              const as_frustum *fr, const as_clip *clip,
                              const as_style *style, size_t n,
-                             const uint32_t *pixels, uint32_t *patches)
+                             const uint32_t *pixels, uint32_t *patches,
+                             size_t *balled)
 {
     int nt = retrace_threads(n);
     size_t ws = as__retrace_work_size(eq);
@@ -203,8 +446,10 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
     pthread_t th[RETRACE_THREADS];
     int running[RETRACE_THREADS] = {0};
     for (int t = 0; t < nt; t++)
+        as__retrace_work_init(eq, work + t * ws);
+    for (int t = 0; t < nt; t++)
         job[t] = (retrace_job){pl, eq, fr, clip, style, pixels, patches,
-                               n, (size_t)t, (size_t)nt, work + t * ws};
+                               n, (size_t)t, (size_t)nt, work + t * ws, 0};
     /* Worker 0, and any whose thread could not start, run here: a failed
      * start costs only time. */
     for (int t = 1; t < nt; t++)
@@ -216,6 +461,9 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
     for (int t = 1; t < nt; t++)
         if (running[t])
             pthread_join(th[t], NULL);
+    *balled = 0;
+    for (int t = 0; t < nt; t++)
+        *balled += job[t].balled;
     free(work);
     return AS_OK;
 }

@@ -395,8 +395,9 @@ static void test_retrace_matches_reference(void **state)
     assert_non_null(ref);
     for (int i = 0; i < W * H; i++)
         pix[i] = (uint32_t)(i % W) | (uint32_t)(i / W) << 16;
+    size_t balled;
     TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, W * H, pix,
-                             patch));
+                             patch, &balled));
     TU_OK(as_reference_render(&s, W, H, NULL, ref, NULL, NULL));
     int hits = 0, hitmiss = 0, far = 0;
     for (int i = 0; i < W * H; i++) {

@@ -398,7 +398,8 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                 "gpu %.2f ms, compile %.1f ms (%d programs from the cache, %d "
                 "built); octree %d cells; tiles %d of %d active, %d slabs "
                 "each (%d empty, %d split); max |g| %.3g; %s precision, %d "
-                "pixels uncertain, %d traced again in double (%.1f ms); %d "
+                "pixels uncertain, %d traced again in double (%d in balls, %.1f "
+                "ms); %d "
                 "pixels antialiased\n",
                 as_renderer_backend_name(r), as_renderer_gl_string(r),
                 st.t_setup_ms, st.t_upload_ms, st.t_gpu_ms, st.t_compile_ms,
@@ -406,7 +407,8 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                 st.tiles_active, st.tiles_total, st.slabs, st.slabs_empty,
                 st.slabs_split, st.vff_max_coef,
                 st.precision == AS_PRECISION_DOUBLE ? "double" : "float",
-                st.uncertain_pixels, st.retraced_pixels, st.t_retrace_ms,
+                st.uncertain_pixels, st.retraced_pixels, st.ball_pixels,
+                st.t_retrace_ms,
                 st.aa_pixels);
     phase_at[PH_TEARDOWN] = now_ms();
     as_renderer_destroy(r);
