@@ -50,7 +50,9 @@ typedef struct frame {
     double *w, *err;
     float *normal;
     uint8_t *status;
-    atomic_int next_row;
+    atomic_int next_row;  /* or the next entry of only               */
+    const int *only;      /* NULL, or nonly pixels (p, q) to solve     */
+    int nonly;
     atomic_int counts[3], retried;
 } frame;
 
@@ -344,9 +346,13 @@ static void *worker(void *arg)
     ray_ws ws;
     ws_init(&ws, Fm->d, 2 * Fm->prec + 64);
     int q;
-    while ((q = atomic_fetch_add(&Fm->next_row, 1)) < Fm->fr.height)
-        for (int p = 0; p < Fm->fr.width; p++)
-            pixel(Fm, &ws, p, q);
+    if (Fm->only)
+        while ((q = atomic_fetch_add(&Fm->next_row, 1)) < Fm->nonly)
+            pixel(Fm, &ws, Fm->only[2 * q], Fm->only[2 * q + 1]);
+    else
+        while ((q = atomic_fetch_add(&Fm->next_row, 1)) < Fm->fr.height)
+            for (int p = 0; p < Fm->fr.width; p++)
+                pixel(Fm, &ws, p, q);
     ws_clear(&ws, Fm->d);
     flint_cleanup(); /* this thread's caches */
     return NULL;
@@ -417,10 +423,12 @@ static as_status render_constant(frame *Fm, arb_srcptr coef)
     return AS_OK;
 }
 
-as_status as_exact_render(const as_scene *scene, int width, int height,
-                          const as_exact_desc *desc, double *w, double *err,
-                          float *normal, uint8_t *status,
-                          as_exact_stats *stats)
+/* as_exact_render, or with only its nonly pixels (p, q) solved. */
+static as_status exact_render(const as_scene *scene, int width, int height,
+                              const as_exact_desc *desc, const int *only,
+                              int nonly, double *w, double *err,
+                              float *normal, uint8_t *status,
+                              as_exact_stats *stats)
 {
     if (!scene->eq || !scene->source)
         return as__fail(AS_ERR_ARG, "the scene has no compiled equation");
@@ -430,6 +438,8 @@ as_status as_exact_render(const as_scene *scene, int width, int height,
     Fm.err = err;
     Fm.normal = normal;
     Fm.status = status;
+    Fm.only = only;
+    Fm.nonly = nonly;
     Fm.tol = desc && desc->tol > 0 ? desc->tol : 1e-12;
     as_clip_resolve(&scene->clip, &Fm.clip);
     as_status st = as_frustum_fit(&scene->camera, &scene->clip, width, height,
@@ -475,6 +485,27 @@ as_status as_exact_render(const as_scene *scene, int width, int height,
         stats->t_total_ms = now_ms() - t0;
     }
     return st;
+}
+
+as_status as_exact_render(const as_scene *scene, int width, int height,
+                          const as_exact_desc *desc, double *w, double *err,
+                          float *normal, uint8_t *status,
+                          as_exact_stats *stats)
+{
+    return exact_render(scene, width, height, desc, NULL, 0, w, err, normal,
+                        status, stats);
+}
+
+as_status as__exact_pixels(const as_scene *scene, int width, int height,
+                           int n, const int *pq, double *w, uint8_t *status)
+{
+    for (int i = 0; i < n; i++)
+        if (pq[2 * i] < 0 || pq[2 * i] >= width || pq[2 * i + 1] < 0 ||
+            pq[2 * i + 1] >= height)
+            return as__fail(AS_ERR_ARG, "pixel (%d, %d) outside %dx%d",
+                            pq[2 * i], pq[2 * i + 1], width, height);
+    return exact_render(scene, width, height, NULL, pq, n, w, NULL, NULL,
+                        status, NULL);
 }
 
 void as_exact_compare(int n, const uint8_t *status, const double *w,

@@ -24,6 +24,12 @@
 as_status as__exact_expand(const char *text, const as_param *params,
                            int nparams, arb_ptr *coef, int *deg, int *exact);
 
+/* as_exact_render for the n pixels (pq[2i], pq[2i+1]) of a width x height
+ * frame only: their entries of w and status (width x height arrays) are
+ * filled, the others left as they are. For checks of single rays. */
+as_status as__exact_pixels(const as_scene *scene, int width, int height,
+                           int n, const int *pq, double *w, uint8_t *status);
+
 /* Isolation of the first root in [0, 1] of q(t) = sum q[k] t^k, a
  * polynomial of degree d with ball coefficients (exact_roots.c; the method
  * at the top of exact.c). Work space of one thread. */

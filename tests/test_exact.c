@@ -577,6 +577,81 @@ static void test_bad_arguments(void **state)
     as_scene_free(&s);
 }
 
+/* ---- the ball fall-back of the re-trace (src/exact_ray.c) ---- */
+
+/* One ray through the unit sphere, in ball arithmetic: the root where the
+ * closed form puts it, and a ray that passes by is a miss. */
+static void test_ball_ray_sphere(void **state)
+{
+    (void)state;
+    as_equation *eq;
+    TU_OK(as_equation_parse("x^2 + y^2 + z^2 - 1", NULL, 1, NULL, 0, &eq));
+    as__ball_ray *B;
+    TU_OK(as__ball_ray_create(eq, &B));
+    double n[3] = {0.25, 0, -3}, dir[3] = {0, 0, 1}, w;
+    assert_int_equal(as__ball_ray_first(B, eq, n, dir, 0.5, 5, 1e-12, &w),
+                     AS_EXACT_HIT);
+    TU_CLOSE(w, 3 - sqrt(1 - 0.0625), 1e-11, 1);
+    double by[3] = {1.5, 0, -3};
+    assert_int_equal(as__ball_ray_first(B, eq, by, dir, 0.5, 5, 1e-12, &w),
+                     AS_EXACT_MISS);
+    as__ball_ray_destroy(B);
+    as_equation_destroy(eq);
+}
+
+/* The Chmutov surface of degree 24 in the default clip sphere at 256^2:
+ * pixels where the double re-trace alone drew a hit 0.016 behind the
+ * certified first sheet (44, 177; its rounding bound sends it to the ball
+ * fall-back) or lost the hit (210, 183 and 153, 191), traced again as the
+ * default path traces uncertain pixels, against the certified renderer. */
+static void test_retrace_chmutov24(void **state)
+{
+    (void)state;
+    enum { N = 256, NP = 3 };
+    const int pq[2 * NP] = {44, 177, 210, 183, 153, 191};
+    as_scene s;
+    tu_load_surface(&s, "chmutov24.surf");
+    memset(&s.clip, 0, sizeof s.clip);
+    s.clip.kind = AS_CLIP_SPHERE;
+    s.clip.radius = 2;
+    as_frustum fr;
+    as_plan p;
+    as_clip clip;
+    as_style style;
+    TU_OK(as_frustum_fit(&s.camera, &s.clip, N, N, &fr));
+    as__plan_init(&p);
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, NULL));
+    as_clip_resolve(&s.clip, &clip);
+    as_style_resolve(&s.style, &style);
+    uint32_t pix[NP], patch[4 * NP];
+    for (int i = 0; i < NP; i++)
+        pix[i] = (uint32_t)pq[2 * i] | (uint32_t)pq[2 * i + 1] << 16;
+    size_t balled;
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NP, pix, patch,
+                             &balled));
+    double *w = malloc(N * N * sizeof *w);
+    uint8_t *st = malloc(N * N);
+    assert_non_null(w);
+    assert_non_null(st);
+    TU_OK(as__exact_pixels(&s, N, N, NP, pq, w, st));
+    for (int i = 0; i < NP; i++) {
+        size_t at = (size_t)pq[2 * i + 1] * N + pq[2 * i];
+        float depth;
+        memcpy(&depth, &patch[4 * i + 1], sizeof depth);
+        printf("    pixel (%d, %d): re-traced %.9f, certified %.9f\n",
+               pq[2 * i], pq[2 * i + 1], depth, w[at]);
+        assert_int_equal(st[at], AS_EXACT_HIT);
+        assert_true(depth >= 0);
+        TU_CLOSE(depth, w[at], 1e-6, 1);
+    }
+    printf("    %zu of %d traced in ball arithmetic\n", balled, NP);
+    assert_true(balled >= 1);
+    free(w);
+    free(st);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -593,6 +668,8 @@ int main(void)
         cmocka_unit_test(test_against_reference),
         cmocka_unit_test(test_compare),
         cmocka_unit_test(test_bad_arguments),
+        cmocka_unit_test(test_ball_ray_sphere),
+        cmocka_unit_test(test_retrace_chmutov24),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
