@@ -1,13 +1,12 @@
 /*
  * Uncertain pixels traced again in double, from f itself: the ray's part
  * inside the clip region and the tile's slabs is interpolated at d+1
- * Chebyshev points of each piece, and a piece whose interpolant misses f
- * at check points by more than a tolerance is halved (down to a limit)
- * before its first root is sought. Each answer is then checked against a
- * rounding bound of f's evaluation carried through the interpolation; a
- * ray the bound cannot vouch for is traced in ball arithmetic instead
- * (exact_ray.c). docs/DESIGN.md ("Uncertain pixels", "The ball
- * fall-back").
+ * Chebyshev points of each piece and its first root sought; the answer is
+ * checked against a rounding bound of f carried through the interpolation,
+ * and a piece whose answer the bound cannot vouch for is halved (down to a
+ * limit). A ray still in doubt is traced in ball arithmetic instead
+ * (exact_ray.c). docs/DESIGN.md ("Uncertain pixels", "The double
+ * re-trace's check and the ball fall-back").
  */
 #include "internal.h"
 
@@ -30,12 +29,12 @@
 /* Width in w the ball fall-back isolates the root to. */
 #define BALL_TOL_W 1e-12
 
-/* The work space: the m = d+3 points' x, y, z and f (and one spare row),
+/* The work space: the m = d+3 points' x, y, z and f,
  * the Bernstein basis at the d+1 nodes (as__retrace_work_init), and the
  * program's stacks (as__program_eval's, or abs_bound's). */
 static size_t basis_at(int d)
 {
-    return 5 * (size_t)(d + 3);
+    return 4 * (size_t)(d + 3);
 }
 
 static size_t stacks_at(int d)
@@ -52,7 +51,7 @@ void as__retrace_work_init(const as_equation *eq, double *work)
 {
     int d = eq->poly.deg;
     const as_colloc *col = as_colloc_get(d);
-    for (int r = 0; r <= d; r++)
+    for (int r = 0; col && r <= d; r++)
         as_bern_basis(d, col->t[r], work + basis_at(d) + (size_t)r * (d + 1));
 }
 
