@@ -21,8 +21,11 @@
 /* Interpolation error at the check points, relative to the piece's
  * largest coefficient, above which a piece is halved untried. */
 #define RETRACE_TOL 1e-6
-/* Half-width in w of the bracket a double root must be certain in. */
-#define CHECK_BRACKET_W 1e-6
+/* Half-width in w of the bracket a double root must be certain in: a
+ * tenth of the 1e-4 depth tolerance of the accuracy tests (1e-6 sent 5x
+ * as many rays of surf's chmutov_pn_16 scene to the ball fall-back, 13,092
+ * against 2,523 at 809^2, for the same picture). */
+#define CHECK_BRACKET_W 1e-5
 /* Halvings, and pieces, of the check that a polygon hides no root. */
 #define CHECK_DEPTH 10
 #define CHECK_PIECES 64

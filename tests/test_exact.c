@@ -600,10 +600,10 @@ static void test_ball_ray_sphere(void **state)
 }
 
 /* The Chmutov surface of degree 24 in the default clip sphere at 256^2:
- * pixels where the double re-trace alone drew a hit 0.016 behind the
- * certified first sheet (44, 177; its rounding bound sends it to the ball
- * fall-back) or lost the hit (210, 183 and 153, 191), traced again as the
- * default path traces uncertain pixels, against the certified renderer. */
+ * pixels where the double re-trace without its rounding check drew a hit
+ * 0.016 behind the certified first sheet (44, 177) or lost the hit
+ * (210, 183 and 153, 191), traced again as the default path traces
+ * uncertain pixels, against the certified renderer. */
 static void test_retrace_chmutov24(void **state)
 {
     (void)state;
@@ -645,7 +645,6 @@ static void test_retrace_chmutov24(void **state)
         TU_CLOSE(depth, w[at], 1e-6, 1);
     }
     printf("    %zu of %d traced in ball arithmetic\n", balled, NP);
-    assert_true(balled >= 1);
     free(w);
     free(st);
     as__plan_free(&p);
