@@ -9,6 +9,14 @@
 layout(local_size_x = 64) in;
 // Nonzero: only the size tables (the column tables came from the CPU).
 layout(location = 0) uniform int sizes_only;
+// G through a buffer texture in float, like H in the later passes
+// (glsl/common.glsl says why).
+#if defined(REAL_IS_DOUBLE)
+#define G_FETCH(i) G4[i]
+#else
+layout(binding = AS_UNIT_G_TEX) uniform samplerBuffer g_tex;
+#define G_FETCH(i) texelFetch(g_tex, int(i))
+#endif
 
 void main()
 {
@@ -38,7 +46,7 @@ void main()
     VEC4 h = VEC4(0.0), hu = VEC4(0.0);
     uint base = slot * uint(N) * per_col + jq;
     for (int i = 0; i < N; i++) {
-        VEC4 g = G4[base + uint(i) * per_col];
+        VEC4 g = G_FETCH(base + uint(i) * per_col);
         h += b[i] * g;
         hu += db[i] * g;
     }

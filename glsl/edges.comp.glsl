@@ -8,8 +8,14 @@ layout(binding = AS_UNIT_DEPTH_TEX) uniform sampler2D depth_tex;
 layout(binding = AS_UNIT_SING_TEX) uniform sampler2D sing_tex;
 #endif
 
+// A neighbour across a silhouette or a depth jump makes the pixel an edge
+// only if their colours differ by more than CONTRAST in some channel:
+// samples of two sheets in about the same shade would change nothing
+// visible (surf and jsurf decide by colour alone; docs/DESIGN.md).
 #define JUMP 0.004
+#define CONTRAST (4.0 / 255.0)
 layout(location = 0) uniform bool antialias;
+layout(binding = AS_UNIT_COLOR_TEX) uniform sampler2D color_tex;
 
 void main()
 {
@@ -29,12 +35,14 @@ void main()
     if (!antialias)
         return;
     bool edge = false;
+    vec3 cp = texelFetch(color_tex, pix, 0).rgb;
     ivec2 o[4] = ivec2[4](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1));
     for (int i = 0; i < 4; i++) {
         ivec2 q = clamp(pix + o[i], ivec2(0), dims.xy - 1);
         float e = texelFetch(depth_tex, q, 0).r;
-        edge = edge || (d >= 0.0) != (e >= 0.0) ||
-               (d >= 0.0 && abs(d - e) > JUMP);
+        vec3 dc = abs(texelFetch(color_tex, q, 0).rgb - cp);
+        bool jump = (d >= 0.0) != (e >= 0.0) || (d >= 0.0 && abs(d - e) > JUMP);
+        edge = edge || (jump && max(dc.r, max(dc.g, dc.b)) > CONTRAST);
     }
     if (edge)
         pixels[atomicAdd(count, 1u)] = uint(pix.x) | uint(pix.y) << 16;

@@ -253,8 +253,8 @@ static void gen_split_rolled(strbuf *b, int d)
 }
 
 /* Row j of a contraction into out[k] (and out2[k] with the second
- * basis), from table T: written out for row j, or (j < 0) as the body of
- * a loop over j. */
+ * basis), from table T (a fetch macro of glsl/common.glsl): written out
+ * for row j, or (j < 0) as the body of a loop over j. */
 static void gen_contract_row(strbuf *b, int n, int j, const char *table,
                              const char *out, const char *basis,
                              const char *out2, const char *basis2)
@@ -266,9 +266,9 @@ static void gen_contract_row(strbuf *b, int n, int j, const char *table,
     snprintf(ind, sizeof ind, "%s", j < 0 ? "        " : "    ");
     for (int q = 0; q < nq; q++) {
         if (j < 0)
-            put(b, "%sh = %s[base + j * %d + %d];\n", ind, table, nq, q);
+            put(b, "%sh = %s(base + j * %d + %d);\n", ind, table, nq, q);
         else
-            put(b, "%sh = %s[base + %d];\n", ind, table, j * nq + q);
+            put(b, "%sh = %s(base + %d);\n", ind, table, j * nq + q);
         for (int e = 0; e < 4 && 4 * q + e < n; e++) {
             put(b, "%s%s[%d] += %s[%s] * h.%c;\n", ind, out, 4 * q + e, basis,
                 jv, comp[e]);
@@ -291,7 +291,7 @@ static void gen_contract(strbuf *b, int d, int rolled)
     if (rolled)
         put(b, "    for (int j = 0; j < %d; j++) {\n", n);
     for (int j = 0; j < (rolled ? 1 : n); j++)
-        gen_contract_row(b, n, rolled ? -1 : j, "H4", "c", "bv", "cv", "dbv");
+        gen_contract_row(b, n, rolled ? -1 : j, "H_FETCH", "c", "bv", "cv", "dbv");
     put(b, rolled ? "    }\n}\n\n" : "}\n\n");
 
     put(b, "void contract_u_poly(int base, REAL bv[N], out REAL cu[N])\n{\n"
@@ -301,7 +301,7 @@ static void gen_contract(strbuf *b, int d, int rolled)
     if (rolled)
         put(b, "    for (int j = 0; j < %d; j++) {\n", n);
     for (int j = 0; j < (rolled ? 1 : n); j++)
-        gen_contract_row(b, n, rolled ? -1 : j, "HU4", "cu", "bv", NULL, NULL);
+        gen_contract_row(b, n, rolled ? -1 : j, "HU_FETCH", "cu", "bv", NULL, NULL);
     put(b, rolled ? "    }\n}\n\n" : "}\n\n");
 }
 

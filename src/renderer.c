@@ -44,6 +44,8 @@ struct as_renderer {
     program_set progs[MAX_PROGRAMS];
     int nprogs;
     GLuint buf[AS_NBIND], vao, fbo, tex_color, tex_depth, tex_sing;
+    GLuint tex_h[3];    /* buffer textures over H, HU and G (float) */
+    GLint max_texels;   /* GL_MAX_TEXTURE_BUFFER_SIZE                   */
     GLuint fbo_coarse, tex_coarse; /* preconditioning: the coarse depths   */
     int coarse_w, coarse_h;
     GLuint vbo;             /* the ray pass's pixel blocks (live_blocks)   */
@@ -175,6 +177,8 @@ static as_status setup_gl(as_renderer *r)
                                 NULL, GL_TRUE);
     }
     gl->GenBuffers(AS_NBIND, r->buf);
+    gl->GenTextures(3, r->tex_h);
+    gl->GetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &r->max_texels);
     gl->GenBuffers(1, &r->vbo);
     gl->GenVertexArrays(1, &r->vao);
     gl->GenFramebuffers(1, &r->fbo);
@@ -263,6 +267,8 @@ void as_renderer_destroy(as_renderer *r)
         free_targets(r);
         if (r->buf[0])
             r->gl.DeleteBuffers(AS_NBIND, r->buf);
+        if (r->tex_h[0])
+            r->gl.DeleteTextures(3, r->tex_h);
         if (r->vbo)
             r->gl.DeleteBuffers(1, &r->vbo);
         if (r->vao)
@@ -592,6 +598,45 @@ static void dispatch_2d(as_gl *gl, size_t total)
     gl->DispatchCompute(gx, (GLuint)((groups + gx - 1) / gx), 1);
 }
 
+/* Pass 3b: the ns samples of the listed pixels, slab by slab. Slab 0
+ * traces them all; each later slab only the samples its predecessor
+ * appended to that slab's list (missed so far, and the ray goes on into a
+ * later slab), by an indirect dispatch sized on the GPU: llvmpipe runs the
+ * whole shader for every invocation launched, even those that would return
+ * at once (docs/DESIGN.md, "Silhouette antialiasing"). */
+static void trace_samples(as_renderer *r, const program_set *p, int slabs,
+                          size_t ns)
+{
+    as_gl *gl = &r->gl;
+    GLuint head[AS_PLAN_MAX_SLABS][4];
+    for (int k = 0; k < AS_PLAN_MAX_SLABS; k++) {
+        head[k][0] = head[k][3] = 0; /* work groups, samples listed */
+        head[k][1] = head[k][2] = 1;
+    }
+    scratch(r, AS_BIND_SAMPLES, ns * 4 * sizeof(float));
+    scratch(r, AS_BIND_LIVE, sizeof head + 2 * ns * sizeof(GLuint));
+    gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_LIVE]);
+    gl->BufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof head, head);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_SAMPLES,
+                       r->buf[AS_BIND_SAMPLES]);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_LIVE,
+                       r->buf[AS_BIND_LIVE]);
+    gl->BindBuffer(GL_DISPATCH_INDIRECT_BUFFER, r->buf[AS_BIND_LIVE]);
+    gl->UseProgram(p->aa);
+    gl->Uniform1i(1, (GLint)ns);
+    for (int k = 0; k < slabs; k++) {
+        gl->Uniform1i(0, k);
+        /* a list too long for one row of work groups: all ns again */
+        if (k == 0 || ns > (size_t)65535 * 64)
+            dispatch_2d(gl, ns);
+        else
+            gl->DispatchComputeIndirect((GLintptr)(k * sizeof head[0]));
+        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT |
+                          GL_COMMAND_BARRIER_BIT);
+    }
+    gl->BindBuffer(GL_DISPATCH_INDIRECT_BUFFER, 0);
+}
+
 /* Pass 3: count the flagged pixels and list the silhouette ones; with
  * antialiasing supersample them, slab by slab, and blend the samples over
  * the colour image. Returns the counts (listed, flagged). */
@@ -604,6 +649,8 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
     gl->BufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof zero, zero);
     gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_SING_TEX);
     gl->BindTexture(GL_TEXTURE_2D, r->tex_sing);
+    gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_COLOR_TEX);
+    gl->BindTexture(GL_TEXTURE_2D, r->tex_color);
     gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_DEPTH_TEX);
     gl->BindTexture(GL_TEXTURE_2D, r->tex_depth);
     gl->UseProgram(p->edges);
@@ -613,21 +660,15 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
     gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT |
                       GL_BUFFER_UPDATE_BARRIER_BIT);
     gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_COLOR_TEX);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
     gl->ActiveTexture(GL_TEXTURE0);
     gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_EDGES]);
     gl->GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, 3 * sizeof(GLuint),
                          counts);
     if (!aa || counts[0] == 0)
         return;
-    scratch(r, AS_BIND_SAMPLES, (size_t)counts[0] * 4 * 4 * sizeof(float));
-    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_SAMPLES,
-                       r->buf[AS_BIND_SAMPLES]);
-    gl->UseProgram(p->aa);
-    for (int k = 0; k < slabs; k++) {
-        gl->Uniform1i(0, k);
-        dispatch_2d(gl, (size_t)counts[0] * 4);
-        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-    }
+    trace_samples(r, p, slabs, (size_t)counts[0] * 4);
     gl->BindImageTexture(AS_UNIT_COLOR_IMAGE, r->tex_color, 0, GL_FALSE, 0, GL_WRITE_ONLY,
                          GL_RGBA8);
     gl->UseProgram(p->blend);
@@ -780,6 +821,18 @@ static int live_blocks(as_renderer *r, const as_plan *pl,
     return nv;
 }
 
+/* Bind (or unbind) the buffer textures over H, HU and G on their units. */
+static void bind_tables(as_renderer *r, int on)
+{
+    static const int units[3] = {AS_UNIT_H_TEX, AS_UNIT_HU_TEX,
+                                 AS_UNIT_G_TEX};
+    for (int i = 0; i < 3; i++) {
+        r->gl.ActiveTexture(GL_TEXTURE0 + (GLenum)units[i]);
+        r->gl.BindTexture(GL_TEXTURE_BUFFER, on ? r->tex_h[i] : 0);
+    }
+    r->gl.ActiveTexture(GL_TEXTURE0);
+}
+
 static as_status run_passes(as_renderer *r, const program_set *p,
                             const as_plan *fd, const retrace_in *rin,
                             int aa, int precond, as_render_stats *stats,
@@ -793,12 +846,15 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, (GLuint)b, r->buf[b]);
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_HMAG, r->buf[AS_BIND_HMAG]);
+    bind_tables(r, 1);
     if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
         gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw * (fd->deg + 1) *
                             (as__plan_row_len(fd->deg) / 4));
-        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+        /* later passes read the tables as buffer textures */
+        gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT |
+                          GL_TEXTURE_FETCH_BARRIER_BIT);
     }
     pass_done(r, profile, &t, &stats->t_pass_ms[0]);
     gl->BindVertexArray(r->vao);
@@ -867,9 +923,32 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->ActiveTexture(GL_TEXTURE0);
         pass_done(r, profile, &t, &stats->t_pass_ms[2]);
     }
+    bind_tables(r, 0);
     gl->UseProgram(0);
     gl->Finish();
     return check_gl(r, "drawing");
+}
+
+/* Point the buffer textures that the passes read G, H and HU through (in
+ * float; glsl/common.glsl) at their buffers, whose storage may have been
+ * made anew for this frame. */
+static as_status attach_tables(as_renderer *r, const as_plan *pl)
+{
+    size_t hsize = pl->h_bytes, gsize = pl->g_bytes;
+    if (hsize == 0 || pl->precision == AS_PRECISION_DOUBLE)
+        return AS_OK; /* double reads the buffers themselves */
+    if (AS_MAX(hsize, gsize) / 16 > (size_t)r->max_texels)
+        return as__fail(AS_ERR_LIMIT, "coefficient tables of %zu MiB exceed "
+                        "this GL's buffer texture limit of %d texels (use "
+                        "fewer tiles or slabs, or a smaller image)",
+                        AS_MAX(hsize, gsize) >> 20, r->max_texels);
+    static const int bufs[3] = {AS_BIND_H, AS_BIND_HU, AS_BIND_G};
+    for (int i = 0; i < 3; i++) {
+        r->gl.BindTexture(GL_TEXTURE_BUFFER, r->tex_h[i]);
+        r->gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, r->buf[bufs[i]]);
+    }
+    r->gl.BindTexture(GL_TEXTURE_BUFFER, 0);
+    return AS_OK;
 }
 
 /* The size tables' column sums of pass 1 (hmag in glsl/common.glsl). */
@@ -889,6 +968,8 @@ static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
            pl->g_bytes + 2 * hsize + hmag_bytes(pl) +
            (size_t)pl->tx * pl->ty * 4 +
            (16 + 4 * pixels) + (size_t)aa_pixels * 4 * 4 * sizeof(float) +
+           AS_PLAN_MAX_SLABS * 16 + /* the samples' lists, two of them */
+           (size_t)aa_pixels * 4 * 2 * sizeof(GLuint) +
            pixels * (4 + 4);
 }
 
@@ -956,6 +1037,8 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, hsize);
         scratch(r, AS_BIND_HU, hsize);
     }
+    if ((st = attach_tables(r, pl)) != AS_OK)
+        return st;
     scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
     upload(&r->gl, ssbo, r->buf[AS_BIND_TILESLOT], pl->tile_slot,
            (size_t)pl->tx * pl->ty * sizeof(int32_t));

@@ -746,6 +746,77 @@ static void test_two_renderers(void **state)
     two_renderers(AS_BACKEND_OSMESA, AS_BACKEND_OSMESA);
 }
 
+/* The silhouette pass against an independent supersampling: a pixel's
+ * 2x2 samples at +-1/4 pixel are the pixels (2p + i, 2q + j) of a picture
+ * twice the size (the image's corner rays pass through pixel edges), so
+ * each pixel the pass changes should be close to the mean of those four
+ * pixels of the ray pass. Close, not equal: the pass takes the samples'
+ * columns to first order in u (docs/DESIGN.md), which at degree 16 and
+ * 16-pixel tiles moves some samples' colours; without the pass the error
+ * there is about 2.7 times as large, and with a later slab's samples lost
+ * about 8 times. Chmutov 16 has several slabs a tile, so later slabs
+ * trace only the samples their predecessor passed on. */
+static void test_aa_samples(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    int w = 128, big = 2 * w;
+    as_scene s;
+    tu_load_surface(&s, "chmutov16.surf");
+    uint8_t *aa = malloc((size_t)w * w * 4), *plain = malloc((size_t)w * w * 4);
+    uint8_t *sup = malloc((size_t)big * big * 4);
+    assert_non_null(aa);
+    assert_non_null(plain);
+    assert_non_null(sup);
+    as_render_opts o = {.precision = AS_PRECISION_FLOAT};
+    as_render_stats st;
+    TU_OK(as_renderer_draw(r, &s, w, w, &o, &st));
+    TU_OK(as_renderer_read(r, aa, NULL));
+    int slabs = st.slabs;
+    o.no_antialias = 1;
+    render(r, &s, &o, w, w, plain, NULL);
+    render(r, &s, &o, big, big, sup, NULL);
+    int changed = 0, close = 0;
+    double err_aa = 0, err_plain = 0;
+    for (int q = 1; q < w - 1; q++)
+        for (int p = 1; p < w - 1; p++) {
+            const uint8_t *a = aa + 4 * (q * w + p), *c = plain + 4 * (q * w + p);
+            int moved = 0;
+            double worst = 0;
+            for (int k = 0; k < 3; k++)
+                moved |= abs(a[k] - c[k]) > GOLDEN_TOL;
+            if (!moved)
+                continue;
+            for (int k = 0; k < 3; k++) {
+                int sum = 0;
+                for (int j = 0; j < 4; j++) {
+                    int x = 2 * p + (j & 1), y = 2 * q + (j >> 1);
+                    sum += sup[4 * ((size_t)y * big + x) + k];
+                }
+                double want = sum / 4.0;
+                worst = fmax(worst, fabs(a[k] - want));
+                err_aa += fabs(a[k] - want);
+                err_plain += fabs(c[k] - want);
+            }
+            changed++;
+            close += worst <= 2 * GOLDEN_TOL;
+        }
+    printf("    %d slabs: %d pixels changed by the pass, %d within %d of the "
+           "supersampled mean; mean error %.2f (without the pass %.2f)\n",
+           slabs, changed, close, 2 * GOLDEN_TOL, err_aa / (3.0 * changed),
+           err_plain / (3.0 * changed));
+    assert_true(slabs > 1);
+    assert_true(changed > w);
+    assert_true(close >= 0.6 * changed);
+    assert_true(err_aa < 0.5 * err_plain);
+    free(aa);
+    free(plain);
+    free(sup);
+    as_scene_free(&s);
+    as_renderer_destroy(r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -766,6 +837,7 @@ int main(void)
         cmocka_unit_test(test_depth_contract),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_two_renderers),
+        cmocka_unit_test(test_aa_samples),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, NULL, NULL));
 }
