@@ -36,13 +36,23 @@ void main()
         return;
     bool edge = false;
     vec3 cp = texelFetch(color_tex, pix, 0).rgb;
+#if SING
+    bool flagged = texelFetch(sing_tex, pix, 0).r < SING_KAPPA;
+#endif
     ivec2 o[4] = ivec2[4](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1));
     for (int i = 0; i < 4; i++) {
         ivec2 q = clamp(pix + o[i], ivec2(0), dims.xy - 1);
         float e = texelFetch(depth_tex, q, 0).r;
         vec3 dc = abs(texelFetch(color_tex, q, 0).rgb - cp);
         bool jump = (d >= 0.0) != (e >= 0.0) || (d >= 0.0 && abs(d - e) > JUMP);
-        edge = edge || (jump && max(dc.r, max(dc.g, dc.b)) > CONTRAST);
+        bool differ = max(dc.r, max(dc.g, dc.b)) > CONTRAST;
+#if SING
+        // a marked pixel has the highlight's colour: flagged pixels are
+        // judged by the geometry alone, so that marking lists the same
+        // pixels as detecting
+        differ = differ || flagged || texelFetch(sing_tex, q, 0).r < SING_KAPPA;
+#endif
+        edge = edge || (jump && differ);
     }
     if (edge)
         pixels[atomicAdd(count, 1u)] = uint(pix.x) | uint(pix.y) << 16;
