@@ -429,9 +429,14 @@ static as_status get_programs(as_renderer *r, const program_set *key,
                               as_render_stats *stats)
 {
     double t0 = now_ms();
+    int before = stats->programs_loaded + stats->programs_built;
     program_set *p = find_set(r, key);
     as_status st = build_programs(r, p, need, stats);
-    stats->t_compile_ms = now_ms() - t0;
+    /* zero when every program was there already: the viewer adapts its
+     * moving resolution only on frames that compiled nothing */
+    if (stats->programs_loaded + stats->programs_built != before ||
+        st != AS_OK)
+        stats->t_compile_ms = now_ms() - t0;
     if (st != AS_OK) /* the programs built are kept, the rest retried */
         return st;
     *out = p;

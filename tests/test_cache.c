@@ -145,6 +145,9 @@ static void test_programs_built_when_needed(void **state)
     assert_memory_equal(got, f->want, NPIX);
     TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, &plain, &st));
     assert_int_equal(st.programs_built, 0);
+    /* nothing compiled: no compile time (the viewer adapts its moving
+     * resolution only on such frames) */
+    assert_true(st.t_compile_ms == 0);
     as_renderer_destroy(r);
 }
 
