@@ -141,10 +141,8 @@ static void test_bindings_and_repeats(void **state)
     TU_OK(as__program_emit(&p, AS_OP_STORE, 0));
     TU_OK(as__program_emit(&p, AS_OP_VAR, 2));
     TU_OK(as__program_emit(&p, AS_OP_STORE, 1));
-    int again = p.nops;
     for (int o = 0; o < 7; o++) /* 0.3x - 0.2y written out again */
         TU_OK(as__program_emit(&p, p.ops[o].op, p.ops[o].arg));
-    (void)again;
     TU_OK(as__program_emit(&p, AS_OP_POW, 3));
     TU_OK(as__program_emit(&p, AS_OP_LOAD, 0));
     TU_OK(as__program_emit(&p, AS_OP_MUL, 0));
