@@ -173,8 +173,8 @@ void as__tile_map(const as_frustum *fr, const as_tile *t, as_trilinear *L);
  * measurements in docs/DESIGN.md). */
 int as__tiles_for_degree(int d);
 int as__slabs_for_degree(int d);
-/* Octree levels by degree (at most AS_OCTREE_LEVELS): below degree 7 the
- * finer levels cost more set-up than they save (docs/DESIGN.md). */
+/* Octree levels by degree (at most AS_OCTREE_LEVELS + 1; docs/DESIGN.md
+ * has the measurements behind each). */
 int as__octree_levels_for_degree(int d);
 
 /* ---- object-space bounds (octree.c) ---- */
@@ -385,7 +385,8 @@ void *as__grow(void **p, size_t *cap, size_t need);
 
 /* Most slabs a tile is split into. */
 #define AS_PLAN_MAX_SLABS 16
-/* Octree levels at most (the cell budget by degree may stop it sooner). */
+/* Octree levels from degree 7 (one more at degree 5 and 6; the cell
+ * budget by degree may stop it sooner). */
 #define AS_OCTREE_LEVELS 5
 /* The rounding bound of a float ray polynomial in slab units (the slab
  * scaled to max |g| = 1): glsl/trace.glsl's POLY_ERR. */

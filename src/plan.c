@@ -575,11 +575,15 @@ int as__slabs_for_degree(int d)
 }
 
 /* The octree's levels: at low degree float is right over the whole clip
- * region, so the octree only narrows the depth ranges, and with one slab
- * a tile the ray pass costs the same whatever the range; a few levels
- * still drop tiles that see no surface. From degree 7 the full depth:
- * with 4 levels the Chmutov surface of degree 8 in the default sphere
- * had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
+ * region, so the octree only narrows the depth ranges and, through the
+ * kept cells' image rectangles, the pixel blocks the ray pass draws; a
+ * few levels still drop tiles that see no surface. At degree 5 and 6 one
+ * level more than elsewhere: the ray pass draws a third fewer pixels and
+ * the Barth sextic's warm frame costs about a quarter less, for about
+ * 40 ms more on the first frame (the octree is kept across frames;
+ * docs/DESIGN.md, "The ray pass on llvmpipe"). From degree 7 the full
+ * depth: with 4 levels the Chmutov surface of degree 8 in the default
+ * sphere had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
  * "Object-space bounds"). */
 int as__octree_levels_for_degree(int d)
 {
@@ -588,6 +592,6 @@ int as__octree_levels_for_degree(int d)
     if (d <= 4)
         return 3;
     if (d <= 6)
-        return 4;
+        return AS_OCTREE_LEVELS + 1;
     return AS_OCTREE_LEVELS;
 }
