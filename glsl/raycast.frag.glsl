@@ -64,32 +64,49 @@ struct Ray {
 #endif
 };
 
-// Trace pixel pix through one slab: the first root in the slab's t, or -1.
-// uncertain: see ray_uncertain. With SING, add the slab's measure to the
-// ray's (sing_slab in trace.glsl); iters gains the root finder's
-// iterations. hint: see coarse_hint.
-REAL trace_slab(ivec2 pix, int slot, vec2 hint, out Ray r,
-                out bool uncertain, inout float sing, inout int iters)
+// The ray polynomials of pixel pix in one slab and its clip interval
+// [ta, tb] in the slab's t; false if the ray does not enter the slab.
+bool slab_ray(ivec2 pix, int slot, out Ray r, out REAL ta, out REAL tb)
 {
-    uncertain = false;
     Slot s = slots[slot];
     vec2 pq = vec2(pix);
     vec3 n, f;
     frustum_ray(pq, n, f);
-    REAL ta, tb;
     if (!tile_interval(n, f, s, ta, tb))
-        return -1.0;
+        return false;
     REAL v = REAL((pq.y - s.ext.z) / (s.ext.w - s.ext.z));
     REAL dbv[N];
     bern_basis(v, r.bv, dbv);
-    int col = pix.x - int(s.info.z), base = column_base(slot, col);
 #if FULL_PIXEL
     REAL bu[N], dbu[N];
     bern_basis(REAL((pq.x - s.ext.x) / (s.ext.y - s.ext.x)), bu, dbu);
     contract_full(slot, bu, dbu, r.bv, dbv, r.c, r.cu, r.cv);
 #else
-    contract(base, r.bv, dbv, r.c, r.cv);
+    contract(column_base(slot, pix.x - int(s.info.z)), r.bv, dbv, r.c, r.cv);
 #endif
+    return true;
+}
+
+// Whether search_slab has anything to do for the ray polynomial c: where
+// c has one sign over the whole slab, and is not within the rounding
+// bound of zero (see ray_uncertain), the answer is a certain miss. With
+// SING every slab adds to the measure.
+bool slab_searched(REAL c[N])
+{
+    return SING != 0 || has_sign_change(c) ||
+           (list_uncertain && min_abs(c, N) < POLY_ERR);
+}
+
+// Trace pixel pix through one slab, its ray r and clip interval [ta, tb]
+// from slab_ray: the first root in the slab's t, or -1. uncertain: see
+// ray_uncertain. With SING, add the slab's measure to the ray's
+// (sing_slab in trace.glsl); iters gains the root finder's iterations.
+// hint: see coarse_hint.
+REAL search_slab(ivec2 pix, int slot, Ray r, REAL ta, REAL tb, vec2 hint,
+                 out bool uncertain, inout float sing, inout int iters)
+{
+    Slot s = slots[slot];
+    int col = pix.x - int(s.info.z);
     REAL near;
     bool lost;
     REAL t = tile_root_near(r.c, ta, tb,
@@ -99,17 +116,61 @@ REAL trace_slab(ivec2 pix, int slot, vec2 hint, out Ray r,
         ray_uncertain(slot, col, r.bv, r.c, ta, tb, t, near, lost,
                       s.info.y - s.info.x);
 #if SING
+    vec2 pq = vec2(pix);
+    vec3 n, f;
+    frustum_ray(pq, n, f);
 #if FULL_PIXEL
     REAL cu[N] = r.cu;
 #else
     REAL cu[N];
-    contract_u_poly(base, r.bv, cu);
+    contract_u_poly(column_base(slot, col), r.bv, cu);
 #endif
     // a miss keeps the smallest over the slabs, a hit its own (the CPU's)
     float ms = sing_slab(pq, n, f, s, r.c, cu, r.cv, ta, tb, t);
     sing = t >= 0.0 ? ms : min(sing, ms);
 #endif
     return t;
+}
+
+// The first hit of pixel pix's ray among the slabs of its tile (slots
+// first, first + 1, ...): its slot (-1 for none), t and ray polynomials.
+// llvmpipe runs a loop's body until the last of its 8 lanes leaves it, and
+// both arms of a branch, so the slabs the root finder has nothing to do in
+// are passed over in an inner loop that only forms their polynomials; the
+// search, the uncertain test and the rest run once for each slab that
+// needs them (docs/DESIGN.md, "The ray pass on llvmpipe").
+int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
+                out bool uncertain, inout float sing, inout int iters)
+{
+    uncertain = false;
+    t = -1.0;
+    int k = 0;
+    for (int pass = 0; first >= 0 && pass < grid.w; pass++) {
+        Ray r;
+        REAL ta, tb;
+        bool found = false;
+        for (int j = 0; j < grid.w; j++) {
+            if (k >= grid.w)
+                break;
+            found = slab_ray(pix, first + k, r, ta, tb) && slab_searched(r.c);
+            if (found)
+                break;
+            k++;
+        }
+        if (!found)
+            break;
+        bool unc;
+        REAL tk = search_slab(pix, first + k, r, ta, tb, hint, unc, sing,
+                              iters);
+        uncertain = uncertain || unc;
+        if (tk >= 0.0) {
+            t = tk;
+            hit = r;
+            return first + k;
+        }
+        k++;
+    }
+    return -1;
 }
 
 // Colour and depth of the hit at t of pixel pix's ray r in slot. Once per
@@ -165,22 +226,11 @@ void main()
 #endif
     // An uncertain miss in a slab in front makes the hit behind it
     // uncertain too: it may lie on the wrong sheet.
-    bool any_uncertain = false;
-    int hit_slot = -1;
-    REAL hit_t = -1.0;
+    bool any_uncertain;
+    REAL hit_t;
     Ray hit;
-    for (int k = 0; first >= 0 && k < grid.w; k++) {
-        Ray r;
-        bool unc;
-        REAL t = trace_slab(pix, first + k, hint, r, unc, sing, iters);
-        any_uncertain = any_uncertain || unc;
-        if (t >= 0.0) {
-            hit = r;
-            hit_t = t;
-            hit_slot = first + k;
-            break;
-        }
-    }
+    int hit_slot = trace_pixel(pix, first, hint, hit_t, hit, any_uncertain,
+                               sing, iters);
     if (hit_slot >= 0)
         shade_hit(pix, hit_slot, hit_t, hit, out_color, out_depth);
     if (any_uncertain && list_uncertain)
