@@ -2,8 +2,9 @@
 // column of it, the partial contraction over i of the slot's VFF,
 //   H[col][j][k] = sum_i g_ijk B_i(u_col),  HU[col][j][k] = sum_i g_ijk B_i'(u_col),
 // so that a pixel needs (DEG+1)^2 products instead of (DEG+1)^3. One
-// invocation computes four k at once: H4[((slot*TW + col)*N + j)*NQ + k/4].
-// The first of each row's NQ invocations also sums the row's coefficient
+// invocation computes four k at once for every j of a column, so that the
+// column's basis is formed once: H4[((slot*TW + col)*N + j)*NQ + k/4].
+// The first of a column's NQ invocations also sums the rows' coefficient
 // sizes, hmag[(slot*TW + col)*N + j] = sum_i B_i(u_col) m_ij, so that the
 // ray pass's rounding bound costs N loads instead of N^2 (docs/DESIGN.md).
 layout(local_size_x = 64) in;
@@ -22,34 +23,38 @@ void main()
 {
     uint id = gl_GlobalInvocationID.x +
               gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-    uint per_col = uint(N * NQ), per_slot = uint(dims.z) * per_col;
+    uint per_col = uint(N * NQ), per_slot = uint(dims.z * NQ);
     uint slot = id / per_slot;
     if (slot >= uint(grid.z))
         return;
     uint rem = id - slot * per_slot;
-    uint col = rem / per_col, jq = rem - col * per_col;
+    uint col = rem / uint(NQ), q = rem - col * uint(NQ);
     Slot s = slots[slot];
     if (s.info.x >= float(AS_SLAB_EMPTY_W0))
         return; // the slab cannot hold the surface (see src/plan.c)
     REAL u = REAL((float(col) + 0.5) / (s.ext.y - s.ext.x));
     REAL b[N], db[N];
     bern_basis(u, b, db);
-    uint j = jq / uint(NQ);
-    if (jq == j * uint(NQ)) {
-        float m = 0.0;
-        for (int i = 0; i < N; i++)
-            m += float(b[i]) * gmag[(slot * uint(N) + uint(i)) * uint(N) + j];
-        hmag[(slot * uint(dims.z) + col) * uint(N) + j] = m;
-    }
+    uint cbase = (slot * uint(dims.z) + col) * uint(N);
+    if (q == 0u)
+        for (int j = 0; j < N; j++) {
+            float m = 0.0;
+            for (int i = 0; i < N; i++)
+                m += float(b[i]) * gmag[(slot * uint(N) + uint(i)) * uint(N) + uint(j)];
+            hmag[cbase + uint(j)] = m;
+        }
     if (sizes_only != 0)
         return;
-    VEC4 h = VEC4(0.0), hu = VEC4(0.0);
-    uint base = slot * uint(N) * per_col + jq;
-    for (int i = 0; i < N; i++) {
-        VEC4 g = G_FETCH(base + uint(i) * per_col);
-        h += b[i] * g;
-        hu += db[i] * g;
+    for (int j = 0; j < N; j++) {
+        VEC4 h = VEC4(0.0), hu = VEC4(0.0);
+        uint base = slot * uint(N) * per_col + uint(j * NQ) + q;
+        for (int i = 0; i < N; i++) {
+            VEC4 g = G_FETCH(base + uint(i) * per_col);
+            h += b[i] * g;
+            hu += db[i] * g;
+        }
+        uint o = (cbase + uint(j)) * uint(NQ) + q;
+        H4[o] = h;
+        HU4[o] = hu;
     }
-    H4[id] = h;
-    HU4[id] = hu;
 }

@@ -893,7 +893,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
         gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
-        dispatch_2d(gl, (size_t)fd->nslots * fd->tw * (fd->deg + 1) *
+        dispatch_2d(gl, (size_t)fd->nslots * fd->tw *
                             (as__plan_row_len(fd->deg) / 4));
         /* later passes read the tables as buffer textures */
         gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT |
