@@ -144,12 +144,25 @@ int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
 {
     uncertain = false;
     t = -1.0;
+    vec3 n, f;
+    frustum_ray(vec2(pix), n, f);
+    float a, b;
+    bool clipped = clip_interval(n, f, a, b);
     int k = 0;
     for (int pass = 0; first >= 0 && pass < grid.w; pass++) {
         Ray r;
         REAL ta, tb;
         bool found = false;
         for (int j = 0; j < grid.w; j++) {
+            // first the slabs the ray does not enter (the empty ones
+            // among them), for the price of their clip interval
+            REAL sa, sb;
+            for (int e = 0; e < grid.w; e++) {
+                if (k >= grid.w ||
+                    (clipped && slab_interval(a, b, slots[first + k].info, sa, sb)))
+                    break;
+                k++;
+            }
             if (k >= grid.w)
                 break;
             found = slab_ray(pix, first + k, r, ta, tb) && slab_searched(r.c);

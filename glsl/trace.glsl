@@ -48,6 +48,16 @@ REAL contract_u(int base, REAL bv[N], REAL bt[N])
     return gu;
 }
 
+// The part [ta, tb] of a slab (info: see Slot) that the clip interval
+// [a, b] (in w) covers, in the slab's t; false if none.
+bool slab_interval(float a, float b, vec4 info, out REAL ta, out REAL tb)
+{
+    float span = info.y - info.x;
+    ta = REAL(max(0.0, (a - info.x) / span));
+    tb = REAL(min(1.0, (b - info.x) / span));
+    return tb > ta;
+}
+
 // Where the ray n->f (in tile coordinates) enters and leaves the clip
 // region.
 bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)
@@ -57,10 +67,7 @@ bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)
     tb = 0.0;
     if (!clip_interval(n, f, a, b))
         return false;
-    float span = s.info.y - s.info.x;
-    ta = REAL(max(0.0, (a - s.info.x) / span));
-    tb = REAL(min(1.0, (b - s.info.x) / span));
-    return tb > ta;
+    return slab_interval(a, b, s.info, ta, tb);
 }
 
 // A bound on the rounding of a ray's control polygon relative to the
