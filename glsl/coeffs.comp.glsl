@@ -36,11 +36,12 @@ void main()
     REAL b[N], db[N];
     bern_basis(u, b, db);
     uint cbase = (slot * uint(dims.z) + col) * uint(N);
+    uint gbase = slot * uint(N * N);
     if (q == 0u)
         for (int j = 0; j < N; j++) {
             float m = 0.0;
             for (int i = 0; i < N; i++)
-                m += float(b[i]) * gmag[(slot * uint(N) + uint(i)) * uint(N) + uint(j)];
+                m += float(b[i]) * gmag[gbase + uint(i * N + j)];
             hmag[cbase + uint(j)] = m;
         }
     if (sizes_only != 0)

@@ -133,12 +133,14 @@ REAL search_slab(ivec2 pix, int slot, Ray r, REAL ta, REAL tb, vec2 hint,
 }
 
 // The first hit of pixel pix's ray among the slabs of its tile (slots
-// first, first + 1, ...): its slot (-1 for none), t and ray polynomials.
+// first, first + 1, ...): its slot (-1 for none, hit then unset), t and
+// ray polynomials; uncertain: any searched slab's answer in doubt.
 // llvmpipe runs a loop's body until the last of its 8 lanes leaves it, and
 // both arms of a branch, so the slabs the root finder has nothing to do in
-// are passed over in an inner loop that only forms their polynomials; the
-// search, the uncertain test and the rest run once for each slab that
-// needs them (docs/DESIGN.md, "The ray pass on llvmpipe").
+// are passed over in an inner loop that only forms their polynomials (and
+// the slabs the ray does not enter in a loop of its own, from the clip
+// interval); the search, the uncertain test and the rest run once for each
+// slab that needs them (docs/DESIGN.md, "The ray pass on llvmpipe").
 int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
                 out bool uncertain, inout float sing, inout int iters)
 {
@@ -158,8 +160,8 @@ int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
             // among them), for the price of their clip interval
             REAL sa, sb;
             for (int e = 0; e < grid.w; e++) {
-                if (k >= grid.w ||
-                    (clipped && slab_interval(a, b, slots[first + k].info, sa, sb)))
+                if (k >= grid.w || (clipped && slab_interval(
+                                        a, b, slots[first + k].info, sa, sb)))
                     break;
                 k++;
             }
