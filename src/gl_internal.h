@@ -19,6 +19,7 @@
     X(PFNGLENABLEPROC, Enable)                                                \
     X(PFNGLDISABLEPROC, Disable)                                              \
     X(PFNGLVIEWPORTPROC, Viewport)                                            \
+    X(PFNGLPOINTSIZEPROC, PointSize)                                          \
     X(PFNGLFINISHPROC, Finish)                                                \
     X(PFNGLCREATESHADERPROC, CreateShader)                                    \
     X(PFNGLSHADERSOURCEPROC, ShaderSource)                                    \

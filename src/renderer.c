@@ -50,8 +50,8 @@ struct as_renderer {
     int coarse_w, coarse_h;
     GLuint vbo;             /* the ray pass's pixel blocks (live_blocks)   */
     unsigned char *blocks;  /* per pixel block: may the surface be seen    */
-    float *quads;           /* their runs as triangles, 2 floats a vertex  */
-    size_t blocks_cap, quads_cap;
+    float *points;          /* the marked ones as points, 2 floats each    */
+    size_t blocks_cap, points_cap;
     float bg[4];            /* the background the targets are cleared to   */
     int nverts;             /* the ray pass's vertices in vbo              */
     as_singularities sing;  /* the last frame's singularity detection     */
@@ -284,7 +284,7 @@ void as_renderer_destroy(as_renderer *r)
     as__plan_free(&r->plan);
     free(r->retrace);
     free(r->blocks);
-    free(r->quads);
+    free(r->points);
     free(r);
 }
 
@@ -536,6 +536,39 @@ static as_status ensure_targets(as_renderer *r, int w, int h)
     return check_gl(r, "framebuffer set-up");
 }
 
+/* Side of the ray pass's pixel blocks. */
+#define PIXEL_BLOCK 8
+
+/* Blocks of side `side` that cover n pixels. */
+static int nblocks(int n, int side)
+{
+    return (n + side - 1) / side;
+}
+
+/* Block (i, j) of a grid of bx x by as a point at its centre, in
+ * normalised device coordinates of a viewport of the grid's size, into
+ * v[2]. */
+static void block_point(float *v, int i, int j, int bx, int by)
+{
+    v[0] = (2.0f * i + 1) / bx - 1;
+    v[1] = (2.0f * j + 1) / by - 1;
+}
+
+/* Draw n blocks of side `side` of vao's points (block_point) over a
+ * viewport of bx x by blocks from the origin. A point is one primitive
+ * that covers its block exactly: two triangles per rectangle made llvmpipe
+ * shade the 4x4 pixel groups along their shared edge twice, once for each
+ * (docs/DESIGN.md, "The ray pass on llvmpipe"). */
+static void draw_blocks(as_renderer *r, GLuint vao, int n, int side, int bx,
+                        int by)
+{
+    as_gl *gl = &r->gl;
+    gl->Viewport(0, 0, bx * side, by * side);
+    gl->PointSize((float)side);
+    gl->BindVertexArray(vao);
+    gl->DrawArrays(GL_POINTS, 0, n);
+}
+
 /* Preconditioning: every PRECOND_STRIDE-th pixel each way is traced
  * first, into one R32F target of depths (the ray pass's output 1). */
 #define PRECOND_STRIDE 4
@@ -587,7 +620,9 @@ static void coarse_pass(as_renderer *r, int profile)
     /* the ray pass's blocks, scaled with the viewport; elsewhere misses */
     static const float miss[4] = {AS_DEPTH_MISS, 0, 0, 0};
     gl->ClearBufferfv(GL_COLOR, 1, miss);
-    gl->DrawArrays(GL_TRIANGLES, 0, r->nverts);
+    draw_blocks(r, r->vao, r->nverts, PIXEL_BLOCK / PRECOND_STRIDE,
+                nblocks(r->fr.width, PIXEL_BLOCK),
+                nblocks(r->fr.height, PIXEL_BLOCK));
     gl->BindTexture(GL_TEXTURE_2D, r->tex_coarse);
     gl->ActiveTexture(GL_TEXTURE0);
     gl->Viewport(0, 0, r->fr.width, r->fr.height);
@@ -780,9 +815,6 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     return check_gl(r, "tracing uncertain pixels again");
 }
 
-/* Side of the ray pass's pixel blocks. */
-#define PIXEL_BLOCK 8
-
 /* Whether a pixel block meets an active tile of the plan. */
 static int block_in_tiles(const as_plan *pl, int i, int j)
 {
@@ -822,20 +854,19 @@ static void mark_blocks(as_renderer *r, const as_plan *pl,
                 r->blocks[(size_t)j * bx + i] = 0;
 }
 
-/* The ray pass's triangles into r->vbo: two per run of marked blocks in a
- * row, in normalised device coordinates. o: the frame's octree, NULL for
- * none; pl: the frame's plan. Returns the vertex count (0 on running out of memory: *st). */
+/* The ray pass's points into r->vbo: one per marked block (block_point).
+ * o: the frame's octree, NULL for none; pl: the frame's plan. Returns the
+ * vertex count (0 on running out of memory: *st). */
 static int live_blocks(as_renderer *r, const as_plan *pl,
                        const as_octree *o, as_status *st)
 {
     int w = r->fr.width, h = r->fr.height;
-    int bx = (w + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
-    int by = (h + PIXEL_BLOCK - 1) / PIXEL_BLOCK;
+    int bx = nblocks(w, PIXEL_BLOCK), by = nblocks(h, PIXEL_BLOCK);
     size_t nb = (size_t)bx * by;
     *st = AS_OK;
     if (!as__grow((void **)&r->blocks, &r->blocks_cap, nb) ||
-        !as__grow((void **)&r->quads, &r->quads_cap,
-                  nb * 12 * sizeof *r->quads)) {
+        !as__grow((void **)&r->points, &r->points_cap,
+                  nb * 2 * sizeof *r->points)) {
         *st = as__fail(AS_ERR_NOMEM, "out of memory for %zu pixel blocks",
                        nb);
         return 0;
@@ -843,24 +874,11 @@ static int live_blocks(as_renderer *r, const as_plan *pl,
     mark_blocks(r, pl, o, bx, by);
     int nv = 0;
     for (int j = 0; j < by; j++)
-        for (int i = 0; i < bx; i++) {
-            if (!r->blocks[(size_t)j * bx + i])
-                continue;
-            int e = i;
-            while (e + 1 < bx && r->blocks[(size_t)j * bx + e + 1])
-                e++;
-            float x0 = 2.0f * i * PIXEL_BLOCK / w - 1;
-            float x1 = 2.0f * AS_MIN((e + 1) * PIXEL_BLOCK, w) / w - 1;
-            float y0 = 2.0f * j * PIXEL_BLOCK / h - 1;
-            float y1 = 2.0f * AS_MIN((j + 1) * PIXEL_BLOCK, h) / h - 1;
-            const float v[12] = {x0, y0, x1, y0, x1, y1,
-                                 x0, y0, x1, y1, x0, y1};
-            memcpy(r->quads + 2 * nv, v, sizeof v);
-            nv += 6;
-            i = e;
-        }
-    upload(&r->gl, GL_ARRAY_BUFFER, r->vbo, r->quads,
-           (size_t)nv * 2 * sizeof *r->quads);
+        for (int i = 0; i < bx; i++)
+            if (r->blocks[(size_t)j * bx + i])
+                block_point(r->points + 2 * nv++, i, j, bx, by);
+    upload(&r->gl, GL_ARRAY_BUFFER, r->vbo, r->points,
+           (size_t)nv * 2 * sizeof *r->points);
     return nv;
 }
 
@@ -932,7 +950,10 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     gl->ClearBufferfv(GL_COLOR, 0, r->bg);
     gl->ClearBufferfv(GL_COLOR, 1, miss);
     gl->ClearBufferfv(GL_COLOR, 2, far);
-    gl->DrawArrays(GL_TRIANGLES, 0, r->nverts);
+    draw_blocks(r, r->vao, r->nverts, PIXEL_BLOCK,
+                nblocks(r->fr.width, PIXEL_BLOCK),
+                nblocks(r->fr.height, PIXEL_BLOCK));
+    gl->Viewport(0, 0, r->fr.width, r->fr.height);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     if (precond) {
         gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_COARSE_TEX);
