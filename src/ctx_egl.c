@@ -116,8 +116,10 @@ static int has_ext(const char *list, const char *ext)
     return 0;
 }
 
-/* A 4.5 core context, else 4.3, on an initialized display. */
-static EGLContext create_context(EGLDisplay dpy, int debug)
+/* A 4.5 core context, else 4.3, on an initialized display, sharing
+ * objects with `share` (EGL_NO_CONTEXT: none). */
+static EGLContext create_context(EGLDisplay dpy, int debug,
+                                 EGLContext share)
 {
     static const int versions[2][2] = {{4, 5}, {4, 3}};
     const char *exts = eglQueryString(dpy, EGL_EXTENSIONS);
@@ -139,21 +141,24 @@ static EGLContext create_context(EGLDisplay dpy, int debug)
                           EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
                           EGL_CONTEXT_OPENGL_DEBUG,
                           debug ? EGL_TRUE : EGL_FALSE, EGL_NONE};
-        EGLContext ctx = eglCreateContext(dpy, cfg, EGL_NO_CONTEXT, attrs);
+        EGLContext ctx = eglCreateContext(dpy, cfg, share, attrs);
         if (ctx != EGL_NO_CONTEXT)
             return ctx;
     }
     return EGL_NO_CONTEXT;
 }
 
-/* Initialize dpy, create a context and make it current. */
-static as_status finish(EGLDisplay dpy, int debug, const char *name,
-                        as_ctx **out)
+static as_status egl_create_shared(as_ctx *c, as_ctx **out);
+
+/* Initialize dpy, create a context (sharing share's objects, if any) and
+ * make it current. */
+static as_status finish(EGLDisplay dpy, int debug, EGLContext share,
+                        const char *name, as_ctx **out)
 {
     if (dpy == EGL_NO_DISPLAY || !display_ref(dpy))
         return as__fail(AS_ERR_GL, "%s: no EGL display (error 0x%x)", name,
                         eglGetError());
-    EGLContext ctx = create_context(dpy, debug);
+    EGLContext ctx = create_context(dpy, debug, share);
     if (ctx == EGL_NO_CONTEXT) {
         EGLint err = eglGetError();
         display_unref(dpy);
@@ -184,9 +189,17 @@ static as_status finish(EGLDisplay dpy, int debug, const char *name,
     c->get_proc = egl_proc;
     c->make_current = egl_make_current;
     c->destroy = egl_destroy;
+    c->create_shared = egl_create_shared;
+    c->debug = debug;
     as__ctx_current = c;
     *out = c;
     return AS_OK;
+}
+
+static as_status egl_create_shared(as_ctx *c, as_ctx **out)
+{
+    egl_impl *e = c->impl;
+    return finish(e->dpy, c->debug, e->ctx, c->name, out);
 }
 
 as_status as__ctx_egl_surfaceless(int debug, as_ctx **out)
@@ -202,7 +215,7 @@ as_status as__ctx_egl_surfaceless(int debug, as_ctx **out)
                         "eglGetPlatformDisplayEXT");
     EGLDisplay dpy = get_display(EGL_PLATFORM_SURFACELESS_MESA,
                                  EGL_DEFAULT_DISPLAY, NULL);
-    return finish(dpy, debug, "egl-surfaceless", out);
+    return finish(dpy, debug, EGL_NO_CONTEXT, "egl-surfaceless", out);
 }
 
 as_status as__ctx_egl_device(int debug, int allow_software, as_ctx **out)
@@ -233,7 +246,8 @@ as_status as__ctx_egl_device(int debug, int allow_software, as_ctx **out)
                 continue;
             EGLDisplay dpy = get_display(EGL_PLATFORM_DEVICE_EXT, devs[i],
                                          NULL);
-            if (finish(dpy, debug, "egl-device", out) == AS_OK)
+            if (finish(dpy, debug, EGL_NO_CONTEXT, "egl-device", out) ==
+                AS_OK)
                 return AS_OK;
         }
     return as__fail(AS_ERR_GL, "egl-device: %d device(s), none %s", n,

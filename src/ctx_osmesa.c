@@ -99,17 +99,20 @@ static const char *bad_gallium_driver(void)
     return g;
 }
 
-as_status as__ctx_osmesa(int debug, as_ctx **out)
+static as_status osmesa_create(int debug, OSMesaContext share, as_ctx **out);
+
+static as_status osmesa_create_shared(as_ctx *c, as_ctx **out)
+{
+    osmesa_impl *o = c->impl;
+    return osmesa_create(c->debug, o->ctx, out);
+}
+
+/* A core context sharing objects with `share` (NULL: none), current on
+ * the calling thread. */
+static as_status osmesa_create(int debug, OSMesaContext share, as_ctx **out)
 {
     static const int versions[2][2] = {{4, 5}, {4, 3}};
     OSMesaContext ctx = NULL;
-    const char *bad = bad_gallium_driver();
-    if (bad)
-        return as__fail(AS_ERR_GL, "osmesa: GALLIUM_DRIVER=%s is not one of "
-                        "its drivers (llvmpipe, softpipe)", bad);
-    as_status st = osmesa_open();
-    if (st != AS_OK)
-        return st;
     for (int v = 0; v < 2 && !ctx; v++) {
         const int attrs[] = {OSMESA_FORMAT, OSMESA_RGBA,
                              OSMESA_DEPTH_BITS, 0,
@@ -119,9 +122,8 @@ as_status as__ctx_osmesa(int debug, as_ctx **out)
                              OSMESA_CONTEXT_MAJOR_VERSION, versions[v][0],
                              OSMESA_CONTEXT_MINOR_VERSION, versions[v][1],
                              0};
-        ctx = osm.OSMesaCreateContextAttribs(attrs, NULL);
+        ctx = osm.OSMesaCreateContextAttribs(attrs, share);
     }
-    (void)debug; /* OSMesa contexts take no debug flag; KHR_debug still works */
     if (!ctx)
         return as__fail(AS_ERR_GL, "osmesa: no OpenGL 4.3+ core context");
     as_ctx *c = calloc(1, sizeof *c);
@@ -144,7 +146,21 @@ as_status as__ctx_osmesa(int debug, as_ctx **out)
     c->get_proc = osmesa_proc;
     c->make_current = osmesa_make_current;
     c->destroy = osmesa_destroy;
+    c->create_shared = osmesa_create_shared;
+    c->debug = debug; /* OSMesa takes no debug flag; KHR_debug still works */
     as__ctx_current = c;
     *out = c;
     return AS_OK;
+}
+
+as_status as__ctx_osmesa(int debug, as_ctx **out)
+{
+    const char *bad = bad_gallium_driver();
+    if (bad)
+        return as__fail(AS_ERR_GL, "osmesa: GALLIUM_DRIVER=%s is not one of "
+                        "its drivers (llvmpipe, softpipe)", bad);
+    as_status st = osmesa_open();
+    if (st != AS_OK)
+        return st;
+    return osmesa_create(debug, NULL, out);
 }

@@ -96,7 +96,12 @@ struct as_ctx {
     /* Release the context (made current first, so its objects can still
      * be deleted before) and free ctx. */
     void (*destroy)(as_ctx *ctx);
+    /* A new context of the same back end sharing ctx's objects (programs,
+     * buffers, textures), made current on the calling thread, which may
+     * be another thread than ctx's; destroy it on that thread. */
+    as_status (*create_shared)(as_ctx *ctx, as_ctx **out);
     void *impl;
+    int debug;                           /* created with the debug flag */
 };
 
 /* The context the back ends last made current on this thread (NULL: none
@@ -189,6 +194,61 @@ as_status as__gl_program_build(const as_gl *gl, const as_pcache *cache,
                                const char *const *frag,
                                const char *const *comp, int strict,
                                GLuint *out, int *from_cache);
+
+/* Only the cache: 1 and *out if it has an intact entry for the program
+ * as__gl_program_build would make from these arguments, else 0. */
+int as__gl_program_load(const as_gl *gl, const as_pcache *cache,
+                        const char *glsl_dir, const char *defines,
+                        const char *kernels, const char *const *vert,
+                        const char *const *frag, const char *const *comp,
+                        int strict, GLuint *out);
+/* A program's source size in bytes (the embedded texts and `kernels`):
+ * what its compile and link cost grows with, to start the big ones
+ * first. */
+size_t as__gl_program_weight(const char *kernels, const char *const *vert,
+                             const char *const *frag,
+                             const char *const *comp);
+
+/* ---- programs built on worker threads (gl_build.c) ---- */
+
+/* One program to build: the arguments of as__gl_program_build, where the
+ * program goes, and what became of it. */
+typedef struct as_build_job {
+    const char *defines, *kernels;
+    const char *const *vert, *const *frag, *const *comp;
+    GLuint *out;      /* written by whichever thread builds it */
+    size_t weight;    /* as__gl_program_weight: the heaviest start first */
+    as_status status;
+    int from_cache;
+    char message[2048]; /* as_error_message() of a failed build */
+} as_build_job;
+
+typedef struct as_builder as_builder;
+
+/* A builder for the programs of contexts sharing objects with ctx (NULL:
+ * the caller's context, jobs run on the calling thread). Worker threads
+ * start at the first job, each with its own shared context (up to
+ * $ALGSURF_BUILD_THREADS, default one fewer than the cores, at most
+ * AS_BUILD_MAX_WORKERS; 0 builds on the calling thread); where a shared
+ * context cannot be made, the calling thread builds alone. gl, cache and
+ * glsl_dir must outlive the builder. */
+#define AS_BUILD_MAX_WORKERS 4
+as_status as__builder_create(as_ctx *ctx, const as_gl *gl,
+                             const as_pcache *cache, const char *glsl_dir,
+                             int strict, as_builder **out);
+/* Stop the workers and release their contexts (no jobs may be queued). */
+void as__builder_destroy(as_builder *b);
+/* Queue jobs[0..n): the workers take them at once, the heaviest first;
+ * the caller keeps the array until as__builder_wait. */
+void as__builder_start(as_builder *b, as_build_job *jobs, int n);
+/* Build on the calling thread (its context current) the lightest jobs,
+ * as many as the idle workers will not take; wait for the rest. The
+ * first failed job in the array's order comes back with its message. */
+as_status as__builder_wait(as_builder *b);
+/* How many jobs b's workers have run, failed ones included (tests). */
+int as__builder_worker_jobs(const as_builder *b);
+/* The same for renderer r's builder. */
+int as__renderer_worker_jobs(const as_renderer *r);
 
 /* The degree's Bernstein and contraction kernels in GLSL, unrolled or
  * rolled (gl_kernels.c); malloc'ed, NULL on failure. */

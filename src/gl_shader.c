@@ -214,6 +214,35 @@ int as__glsl_shared_defines(char *buf, size_t size)
     return (int)n;
 }
 
+/* The program's sources, loaded, and the text that precedes each stage's
+ * ("#version" and the defines); free both with prepared_free. */
+typedef struct prepared {
+    char *head;
+    program_src src;
+} prepared;
+
+static as_status prepare(const char *glsl_dir, const char *defines,
+                         const char *kernels, const char *const *vert,
+                         const char *const *frag, const char *const *comp,
+                         prepared *p)
+{
+    size_t hl = strlen(defines) + 64;
+    if (!(p->head = malloc(hl)))
+        return as__fail(AS_ERR_NOMEM, "out of memory");
+    snprintf(p->head, hl, "#version 450 core\n%s", defines);
+    const char *const *names[3] = {vert, frag, comp};
+    as_status st = program_src_load(&p->src, glsl_dir, kernels, names);
+    if (st != AS_OK)
+        free(p->head);
+    return st;
+}
+
+static void prepared_free(prepared *p)
+{
+    program_src_free(&p->src);
+    free(p->head);
+}
+
 as_status as__gl_program_build(const as_gl *gl, const as_pcache *cache,
                                const char *glsl_dir, const char *defines,
                                const char *kernels, const char *const *vert,
@@ -221,24 +250,50 @@ as_status as__gl_program_build(const as_gl *gl, const as_pcache *cache,
                                const char *const *comp, int strict,
                                GLuint *out, int *from_cache)
 {
-    size_t hl = strlen(defines) + 64;
-    char *head = malloc(hl);
-    if (!head)
-        return as__fail(AS_ERR_NOMEM, "out of memory");
-    snprintf(head, hl, "#version 450 core\n%s", defines);
-    const char *const *names[3] = {vert, frag, comp};
-    program_src src;
-    as_status st = program_src_load(&src, glsl_dir, kernels, names);
-    if (st != AS_OK) {
-        free(head);
+    prepared p;
+    as_status st = prepare(glsl_dir, defines, kernels, vert, frag, comp, &p);
+    if (st != AS_OK)
         return st;
-    }
-    uint64_t h = program_hash(&src, head, strict);
+    uint64_t h = program_hash(&p.src, p.head, strict);
     *from_cache = as__pcache_load(cache, gl, h, out);
-    if (!*from_cache && (st = link_program(gl, head, &src, strict, out)) ==
-                            AS_OK)
+    if (!*from_cache &&
+        (st = link_program(gl, p.head, &p.src, strict, out)) == AS_OK)
         as__pcache_store(cache, gl, h, *out);
-    program_src_free(&src);
-    free(head);
+    prepared_free(&p);
     return st;
+}
+
+int as__gl_program_load(const as_gl *gl, const as_pcache *cache,
+                        const char *glsl_dir, const char *defines,
+                        const char *kernels, const char *const *vert,
+                        const char *const *frag, const char *const *comp,
+                        int strict, GLuint *out)
+{
+    prepared p;
+    if (!cache || !cache->enabled)
+        return 0;
+    if (prepare(glsl_dir, defines, kernels, vert, frag, comp, &p) != AS_OK) {
+        as__error_clear(); /* the build that follows reports it */
+        return 0;
+    }
+    int hit = as__pcache_load(cache, gl, program_hash(&p.src, p.head, strict),
+                              out);
+    prepared_free(&p);
+    return hit;
+}
+
+size_t as__gl_program_weight(const char *kernels, const char *const *vert,
+                             const char *const *frag,
+                             const char *const *comp)
+{
+    const char *const *lists[3] = {vert, frag, comp};
+    size_t w = 0;
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; lists[i] && lists[i][k]; k++) {
+            const char *t = strcmp(lists[i][k], AS_KERNELS) == 0
+                                ? kernels
+                                : embedded(lists[i][k]);
+            w += t ? strlen(t) : 0;
+        }
+    return w;
 }

@@ -64,6 +64,7 @@ struct as_renderer {
     char debug_msg[1024];
     int debug_failed;
     as_pcache pcache;
+    as_builder *builder;    /* programs built on worker threads          */
 };
 
 static double now_ms(void)
@@ -85,6 +86,11 @@ static void APIENTRY debug_cb(GLenum source, GLenum type, GLuint id,
     as_renderer *r = (as_renderer *)user;
     if (severity != GL_DEBUG_SEVERITY_HIGH &&
         severity != GL_DEBUG_SEVERITY_MEDIUM && type != GL_DEBUG_TYPE_ERROR)
+        return;
+    /* Mesa's note that a program built in a worker's context gets its
+     * state for this context at first use ("Compiling ... shader
+     * variant"): expected, and no fault */
+    if (type == GL_DEBUG_TYPE_PERFORMANCE && severity != GL_DEBUG_SEVERITY_HIGH)
         return;
     if (!r->debug_failed)
         snprintf(r->debug_msg, sizeof r->debug_msg, "%s", msg);
@@ -230,6 +236,11 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
         return st;
     }
     as__pcache_init(&r->pcache, &r->gl, d.cache_dir, d.no_cache);
+    if ((st = as__builder_create(r->ctx, &r->gl, &r->pcache, r->glsl_dir,
+                                 r->debug, &r->builder)) != AS_OK) {
+        as_renderer_destroy(r);
+        return st;
+    }
     *out = r;
     return AS_OK;
 }
@@ -260,6 +271,7 @@ void as_renderer_destroy(as_renderer *r)
 {
     if (!r)
         return;
+    as__builder_destroy(r->builder); /* the workers' contexts first */
     /* The GL objects belong to this renderer's context. */
     if (r->gl.DeleteProgram && make_current(r) == AS_OK) {
         for (int i = 0; i < r->nprogs; i++)
@@ -372,9 +384,23 @@ static void set_defines(const program_set *p, char *defs, size_t size)
                  : "#define REAL float\n");
 }
 
-/* Build the programs of `need` that set p lacks. */
-static as_status build_programs(as_renderer *r, program_set *p,
-                                unsigned need, as_render_stats *stats)
+/* The programs of a frame being built: started before the frame's plan,
+ * on worker threads (gl_build.c), and joined after it. */
+typedef struct program_build {
+    program_set *set;
+    char *kern;                    /* the degree's kernels (generated)  */
+    char defs[NPROGS][1600];       /* each job's defines                */
+    as_build_job jobs[NPROGS];
+    int njobs, loaded;             /* queued; taken from the cache here */
+    double t_ms;                   /* this thread's time on programs    */
+} program_build;
+
+/* Look up (or add) the set for key and start building the programs of
+ * `need` that it lacks: those the program cache has are loaded here, the
+ * rest queued on the builder. programs_finish must follow, also when
+ * this fails. */
+static as_status programs_start(as_renderer *r, const program_set *key,
+                                unsigned need, program_build *b)
 {
     static const char *const comp[] = {"common.glsl", AS_KERNELS,
                                        "coeffs.comp.glsl", 0};
@@ -401,46 +427,64 @@ static as_status build_programs(as_renderer *r, program_set *p,
                        {"#define SAMPLES_ACCESS\n", NULL, NULL, aa},
                        {"", NULL, NULL, blend},
                        {"", NULL, NULL, patch}};
+    double t0 = now_ms();
+    int nomem = 0;
+    b->kern = NULL;
+    b->njobs = b->loaded = 0;
+    program_set *p = b->set = find_set(r, key);
     char defs[1536];
     set_defines(p, defs, sizeof defs);
-    char *kern = NULL;
-    as_status st = AS_OK;
-    for (int i = 0; i < NPROGS && st == AS_OK; i++) {
-        if (!(need & PROG_BIT(i)) || *program_slot(p, i))
+    for (int i = 0; i < NPROGS; i++) {
+        GLuint *slot = program_slot(p, i);
+        if (!(need & PROG_BIT(i)) || *slot)
             continue;
-        if (!kern && !(kern = as__glsl_kernels(p->deg, p->rolled)))
-            return AS_ERR_NOMEM;
-        char all[1600];
-        int cached = 0;
-        snprintf(all, sizeof all, "%s%s", defs, build[i].extra);
-        st = as__gl_program_build(&r->gl, &r->pcache, r->glsl_dir, all, kern,
-                                  build[i].vert, build[i].frag,
-                                  build[i].comp, r->debug, program_slot(p, i),
-                                  &cached);
-        stats->programs_loaded += cached;
-        stats->programs_built += st == AS_OK && !cached;
+        if (!b->kern && !(b->kern = as__glsl_kernels(p->deg, p->rolled))) {
+            nomem = 1;
+            break;
+        }
+        snprintf(b->defs[i], sizeof b->defs[i], "%s%s", defs, build[i].extra);
+        if (as__gl_program_load(&r->gl, &r->pcache, r->glsl_dir, b->defs[i],
+                                b->kern, build[i].vert, build[i].frag,
+                                build[i].comp, r->debug, slot)) {
+            b->loaded++;
+            continue;
+        }
+        b->jobs[b->njobs++] = (as_build_job){
+            .defines = b->defs[i], .kernels = b->kern,
+            .vert = build[i].vert, .frag = build[i].frag,
+            .comp = build[i].comp, .out = slot,
+            .weight = as__gl_program_weight(b->kern, build[i].vert,
+                                            build[i].frag, build[i].comp)};
     }
-    free(kern);
-    return st;
+    as__builder_start(r->builder, b->jobs, b->njobs);
+    b->t_ms = now_ms() - t0;
+    return nomem ? as__fail(AS_ERR_NOMEM, "out of memory") : AS_OK;
 }
 
-static as_status get_programs(as_renderer *r, const program_set *key,
-                              unsigned need, program_set **out,
-                              as_render_stats *stats)
+/* Wait for the programs programs_start began (building those no worker
+ * took on this thread) and count them in stats. */
+static as_status programs_finish(as_renderer *r, program_build *b,
+                                 as_render_stats *stats)
 {
     double t0 = now_ms();
-    int before = stats->programs_loaded + stats->programs_built;
-    program_set *p = find_set(r, key);
-    as_status st = build_programs(r, p, need, stats);
+    as_status st = as__builder_wait(r->builder);
+    free(b->kern);
+    b->kern = NULL;
+    stats->programs_loaded += b->loaded;
+    for (int i = 0; i < b->njobs; i++)
+        stats->programs_built += b->jobs[i].status == AS_OK;
     /* zero when every program was there already: the viewer adapts its
      * moving resolution only on frames that compiled nothing */
-    if (stats->programs_loaded + stats->programs_built != before ||
-        st != AS_OK)
-        stats->t_compile_ms = now_ms() - t0;
+    if (b->loaded + b->njobs > 0 || st != AS_OK)
+        stats->t_compile_ms = b->t_ms + now_ms() - t0;
     if (st != AS_OK) /* the programs built are kept, the rest retried */
         return st;
-    *out = p;
     return check_gl(r, "shader compilation");
+}
+
+int as__renderer_worker_jobs(const as_renderer *r)
+{
+    return as__builder_worker_jobs(r->builder);
 }
 
 /* ---- per-frame data ---- */
@@ -1028,44 +1072,81 @@ static as_status check_size(const as_renderer *r, int w, int h)
     return AS_OK;
 }
 
+/* The program set a frame with these options draws with, and the
+ * programs of it that run_passes will use; known before the plan, so
+ * that the programs build while it runs. */
+static void frame_programs(const as_render_opts *o, int deg,
+                           as_precision precision, program_set *key,
+                           unsigned *need)
+{
+    int rolled = o->kernels == AS_KERNELS_AUTO
+                     ? as__kernels_rolled(deg)
+                     : o->kernels == AS_KERNELS_ROLLED;
+    *key = (program_set){deg, precision, o->method,
+                         o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
+                         (int)o->singularities, 0, 0, 0, 0, 0, 0};
+    /* the re-trace patches only in AUTO */
+    *need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
+            PROG_BIT(PROG_EDGES);
+    if (!o->no_antialias)
+        *need |= PROG_BIT(PROG_AA) | PROG_BIT(PROG_BLEND);
+    if (precision == AS_PRECISION_FLOAT && o->precision == AS_PRECISION_AUTO)
+        *need |= PROG_BIT(PROG_PATCH);
+}
+
+/* Plan the frame (CPU) while its programs build; *out: the program set. */
+static as_status plan_and_build(as_renderer *r, const as_scene *scene,
+                                const as_render_opts *o, const as_clip *clip,
+                                program_set **out, as_render_stats *stats)
+{
+    as_plan *pl = &r->plan;
+    /* what as__plan_frame will choose: the degree (a constant draws as
+     * degree 1) and float unless double is asked for */
+    int deg = AS_MAX(as_equation_degree(scene->eq), 1);
+    as_precision prec = o->precision == AS_PRECISION_DOUBLE
+                            ? AS_PRECISION_DOUBLE
+                            : AS_PRECISION_FLOAT;
+    program_set key;
+    unsigned need;
+    program_build b;
+    frame_programs(o, deg, prec, &key, &need);
+    as_status bst = programs_start(r, &key, need, &b);
+    double t0 = now_ms();
+    as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
+                       .precision = o->precision, .coeffs = o->coeffs,
+                       .whole_depth = o->singularities != AS_SING_OFF};
+    as_status st = as__plan_frame(pl, scene->eq, &r->fr, clip, &po);
+    if (st == AS_OK)
+        *stats = pl->stats;
+    stats->t_setup_ms = now_ms() - t0;
+    as_status fst = programs_finish(r, &b, stats);
+    if (st != AS_OK || (st = bst) != AS_OK || (st = fst) != AS_OK)
+        return st;
+    if (pl->deg != deg || pl->precision != prec) { /* the plan chose else */
+        frame_programs(o, pl->deg, pl->precision, &key, &need);
+        bst = programs_start(r, &key, need, &b);
+        fst = programs_finish(r, &b, stats);
+        if ((st = bst) != AS_OK || (st = fst) != AS_OK)
+            return st;
+    }
+    *out = b.set;
+    return AS_OK;
+}
+
 static as_status draw_frame(as_renderer *r, const as_scene *scene,
                             const as_render_opts *o, as_render_stats *stats)
 {
-    double t0 = now_ms();
     as_clip clip;
     as_style style;
     as_clip_resolve(&scene->clip, &clip);
     as_style_resolve(&scene->style, &style);
     as_plan *pl = &r->plan;
-    as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
-                       .precision = o->precision, .coeffs = o->coeffs,
-                       .whole_depth = o->singularities != AS_SING_OFF};
-    as_status st = as__plan_frame(pl, scene->eq, &r->fr, &clip, &po);
-    if (st != AS_OK)
-        return st;
-    *stats = pl->stats;
-    double t1 = now_ms();
-    stats->t_setup_ms = t1 - t0;
-
     program_set *p;
     int precond = o->precondition == AS_PRECOND_AUTO
                       ? o->method == AS_ROOT_KNOT
                       : o->precondition == AS_PRECOND_ON;
-    int rolled = o->kernels == AS_KERNELS_AUTO
-                     ? as__kernels_rolled(pl->deg)
-                     : o->kernels == AS_KERNELS_ROLLED;
-    program_set key = {pl->deg, pl->precision, o->method,
-                       o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
-                       (int)o->singularities, 0, 0, 0, 0, 0, 0};
-    /* what run_passes will use: the re-trace patches only in AUTO */
-    unsigned need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
-                    PROG_BIT(PROG_EDGES);
-    if (!o->no_antialias)
-        need |= PROG_BIT(PROG_AA) | PROG_BIT(PROG_BLEND);
-    if (pl->precision == AS_PRECISION_FLOAT &&
-        o->precision == AS_PRECISION_AUTO)
-        need |= PROG_BIT(PROG_PATCH);
-    if ((st = get_programs(r, &key, need, &p, stats)) != AS_OK ||
+    as_status st;
+    if ((st = plan_and_build(r, scene, o, &clip, &p, stats)) != AS_OK ||
         (st = ensure_targets(r, r->fr.width, r->fr.height)) != AS_OK ||
         (precond && (st = ensure_coarse(r)) != AS_OK))
         return st;

@@ -2,6 +2,7 @@
  * from source, and damaged or refused entries are rebuilt. Every test
  * uses its own temporary cache directory. */
 #include "util.h"
+#include "gl_internal.h"
 
 #include <dirent.h>
 #include <stdio.h>
@@ -23,14 +24,21 @@ typedef struct fixture {
     uint8_t want[NPIX]; /* rendered with the cache off */
 } fixture;
 
-static as_renderer *open_renderer(const char *dir, int off)
+static as_renderer *open_renderer_glsl(const char *dir, int off,
+                                      const char *glsl_dir)
 {
     as_renderer_desc d = {.backend = AS_BACKEND_EGL_SURFACELESS, .debug = 1,
-                          .cache_dir = dir, .no_cache = off};
+                          .cache_dir = dir, .no_cache = off,
+                          .glsl_dir = glsl_dir};
     as_renderer *r = NULL;
     if (as_renderer_create(&d, &r) != AS_OK)
         fail_msg("no renderer: %s", as_error_message());
     return r;
+}
+
+static as_renderer *open_renderer(const char *dir, int off)
+{
+    return open_renderer_glsl(dir, off, NULL);
 }
 
 /* Render once with a new renderer; return its stats. */
@@ -260,6 +268,120 @@ static void test_refused_binary_rebuilt(void **state)
     expect_rebuilt(f);
 }
 
+/* A renderer whose programs build on `threads` worker threads (each in
+ * a context sharing the renderer's objects; 0: all on the renderer's
+ * thread), from the shaders in glsl_dir (NULL: the built-in ones), with
+ * the cache off; *workers: the jobs its workers ran. */
+static as_status render_threads(fixture *f, const char *threads,
+                                const char *glsl_dir,
+                                const as_render_opts *opts, uint8_t *rgba,
+                                as_render_stats *st, int *workers)
+{
+    setenv("ALGSURF_BUILD_THREADS", threads, 1);
+    as_renderer *r = open_renderer_glsl(f->dir, 1, glsl_dir);
+    unsetenv("ALGSURF_BUILD_THREADS");
+    as_status s = as_renderer_draw(r, &f->scene, SIZE, SIZE, opts, st);
+    if (s == AS_OK && rgba)
+        TU_OK(as_renderer_read(r, rgba, NULL));
+    *workers = as__renderer_worker_jobs(r);
+    as_renderer_destroy(r);
+    return s;
+}
+
+/* Programs built on a worker thread draw the same picture as programs
+ * built one after another on the renderer's thread. The worker always
+ * gets the heaviest program (the renderer's thread takes the lightest). */
+static void test_concurrent_equals_serial(void **state)
+{
+    fixture *f = *state;
+    if (!tu_gl_available())
+        skip();
+    uint8_t serial[NPIX], conc[NPIX];
+    as_render_stats st;
+    int workers;
+    TU_OK(render_threads(f, "0", NULL, NULL, serial, &st, &workers));
+    assert_int_equal(workers, 0);
+    assert_int_equal(st.programs_built, NPROG);
+    TU_OK(render_threads(f, "1", NULL, NULL, conc, &st, &workers));
+    assert_true(workers >= 1);
+    assert_int_equal(st.programs_built, NPROG);
+    assert_memory_equal(conc, serial, NPIX);
+    assert_memory_equal(serial, f->want, NPIX);
+}
+
+/* glsl/ copied into dir, with a line that cannot compile appended to
+ * common.glsl, which every program includes. */
+static void broken_shaders(const char *dir)
+{
+    DIR *d = opendir("glsl");
+    assert_non_null(d);
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (!strstr(e->d_name, ".glsl"))
+            continue;
+        char from[512], to[512];
+        size_t len;
+        snprintf(from, sizeof from, "glsl/%s", e->d_name);
+        snprintf(to, sizeof to, "%s/%s", dir, e->d_name);
+        unsigned char *text = slurp(from, &len);
+        FILE *fp = fopen(to, "wb");
+        assert_non_null(fp);
+        assert_int_equal(fwrite(text, 1, len, fp), len);
+        if (strcmp(e->d_name, "common.glsl") == 0)
+            fputs("\nthis is not GLSL;\n", fp);
+        assert_int_equal(fclose(fp), 0);
+        free(text);
+    }
+    closedir(d);
+}
+
+static void remove_dir(const char *dir)
+{
+    DIR *d = opendir(dir);
+    assert_non_null(d);
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        if (e->d_name[0] != '.')
+            unlink(path);
+    }
+    closedir(d);
+    rmdir(dir);
+}
+
+/* A shader that fails to compile on a worker thread fails the draw with
+ * AS_ERR_GL and the compiler's log, mapped to file:line, exactly as it
+ * does compiled on the renderer's thread. With four workers and a frame
+ * of few programs, the workers build them all. */
+static void test_worker_compile_error(void **state)
+{
+    fixture *f = *state;
+    if (!tu_gl_available())
+        skip();
+    char dir[64];
+    snprintf(dir, sizeof dir, "/tmp/algsurf-glsl-test-XXXXXX");
+    assert_non_null(mkdtemp(dir));
+    broken_shaders(dir);
+    as_render_opts few = {.no_antialias = 1,
+                          .precision = AS_PRECISION_DOUBLE};
+    as_render_stats st;
+    int workers;
+    as_status s = render_threads(f, "0", dir, &few, NULL, &st, &workers);
+    char serial[2048];
+    snprintf(serial, sizeof serial, "%s", as_error_message());
+    assert_int_equal(s, AS_ERR_GL);
+    assert_int_equal(workers, 0);
+    assert_non_null(strstr(serial, "failed to compile"));
+    assert_non_null(strstr(serial, "common.glsl:"));
+    s = render_threads(f, "4", dir, &few, NULL, &st, &workers);
+    assert_int_equal(s, AS_ERR_GL);
+    assert_true(workers >= 1);
+    assert_int_equal(st.programs_built, 0);
+    assert_string_equal(as_error_message(), serial);
+    remove_dir(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -267,6 +389,8 @@ int main(void)
         cmocka_unit_test(test_programs_built_when_needed),
         cmocka_unit_test(test_damaged_entries_rebuilt),
         cmocka_unit_test(test_refused_binary_rebuilt),
+        cmocka_unit_test(test_concurrent_equals_serial),
+        cmocka_unit_test(test_worker_compile_error),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, setup, teardown));
 }
