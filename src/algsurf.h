@@ -498,7 +498,9 @@ typedef struct as_render_stats {
     double t_setup_ms;      /* frustum, tiles, VFF interpolation (CPU)     */
     double t_upload_ms;     /* buffer uploads                               */
     double t_gpu_ms;        /* draw calls until glFinish                    */
-    double t_compile_ms;    /* shader compilation in this frame (0 if cached)*/
+    double t_compile_ms;    /* this thread's time on programs: cache loads,
+                               compiling, waiting for the compiling threads
+                               (0 if the frame needed no program)          */
     int programs_built;     /* programs compiled from source this frame     */
     int programs_loaded;    /* programs read from the program cache         */
     size_t gpu_bytes;       /* the frame's buffers and targets on the GPU   */

@@ -45,20 +45,16 @@ struct as_builder {
     int quit;
 };
 
-/* Workers to start: $ALGSURF_BUILD_THREADS, else one fewer than the
- * cores (the calling thread plans the frame and then builds too). */
+/* Workers to start: $ALGSURF_BUILD_THREADS (a count; anything else is
+ * ignored), else one fewer than the cores (the calling thread plans the
+ * frame and then builds too). */
 static int workers_wanted(void)
 {
     const char *env = getenv("ALGSURF_BUILD_THREADS");
-    long n;
-    if (env && *env) {
-        char *end;
-        n = strtol(env, &end, 10);
-        if (*end || n < 0)
-            n = 0;
-    } else {
+    char *end = NULL;
+    long n = env && *env ? strtol(env, &end, 10) : -1;
+    if (!end || *end || n < 0)
         n = sysconf(_SC_NPROCESSORS_ONLN) - 1;
-    }
     return (int)AS_MAX(0, AS_MIN(n, AS_BUILD_MAX_WORKERS));
 }
 
