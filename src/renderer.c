@@ -1094,6 +1094,26 @@ static void frame_programs(const as_render_opts *o, int deg,
         *need |= PROG_BIT(PROG_PATCH);
 }
 
+/* The first failure among steps that all run, with its message (a
+ * later step may set the thread's message again, or clear it). */
+typedef struct first_error {
+    as_status st;
+    char msg[2048];
+} first_error;
+
+static void keep_error(first_error *e, as_status st)
+{
+    if (st != AS_OK && e->st == AS_OK) {
+        e->st = st;
+        snprintf(e->msg, sizeof e->msg, "%s", as_error_message());
+    }
+}
+
+static as_status first_error_status(const first_error *e)
+{
+    return e->st == AS_OK ? AS_OK : as__fail(e->st, "%s", e->msg);
+}
+
 /* Plan the frame (CPU) while its programs build; *out: the program set. */
 static as_status plan_and_build(as_renderer *r, const as_scene *scene,
                                 const as_render_opts *o, const as_clip *clip,
@@ -1109,28 +1129,27 @@ static as_status plan_and_build(as_renderer *r, const as_scene *scene,
     program_set key;
     unsigned need;
     program_build b;
+    first_error e = {AS_OK, ""};
     frame_programs(o, deg, prec, &key, &need);
-    as_status bst = programs_start(r, &key, need, &b);
+    keep_error(&e, programs_start(r, &key, need, &b));
     double t0 = now_ms();
     as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
                        .precision = o->precision, .coeffs = o->coeffs,
                        .whole_depth = o->singularities != AS_SING_OFF};
     as_status st = as__plan_frame(pl, scene->eq, &r->fr, clip, &po);
+    keep_error(&e, st);
     if (st == AS_OK)
         *stats = pl->stats;
     stats->t_setup_ms = now_ms() - t0;
-    as_status fst = programs_finish(r, &b, stats);
-    if (st != AS_OK || (st = bst) != AS_OK || (st = fst) != AS_OK)
-        return st;
-    if (pl->deg != deg || pl->precision != prec) { /* the plan chose else */
+    keep_error(&e, programs_finish(r, &b, stats));
+    if (e.st == AS_OK && (pl->deg != deg || pl->precision != prec)) {
+        /* the plan chose otherwise: build for what it chose */
         frame_programs(o, pl->deg, pl->precision, &key, &need);
-        bst = programs_start(r, &key, need, &b);
-        fst = programs_finish(r, &b, stats);
-        if ((st = bst) != AS_OK || (st = fst) != AS_OK)
-            return st;
+        keep_error(&e, programs_start(r, &key, need, &b));
+        keep_error(&e, programs_finish(r, &b, stats));
     }
     *out = b.set;
-    return AS_OK;
+    return first_error_status(&e);
 }
 
 static as_status draw_frame(as_renderer *r, const as_scene *scene,
