@@ -47,14 +47,21 @@ struct as_builder {
 
 /* Workers to start: $ALGSURF_BUILD_THREADS (a count; anything else is
  * ignored), else one fewer than the cores (the calling thread plans the
- * frame and then builds too). */
+ * frame and then builds too) -- but none while the other processes keep
+ * the cores busy (a load average above cores - 1/2): on a saturated
+ * machine the threads only share the same cores (docs/DESIGN.md). */
 static int workers_wanted(void)
 {
     const char *env = getenv("ALGSURF_BUILD_THREADS");
     char *end = NULL;
     long n = env && *env ? strtol(env, &end, 10) : -1;
-    if (!end || *end || n < 0)
-        n = sysconf(_SC_NPROCESSORS_ONLN) - 1;
+    if (!end || *end || n < 0) {
+        long cores = sysconf(_SC_NPROCESSORS_ONLN);
+        double load;
+        n = cores - 1;
+        if (getloadavg(&load, 1) == 1 && load > cores - 0.5)
+            n = 0;
+    }
     return (int)AS_MAX(0, AS_MIN(n, AS_BUILD_MAX_WORKERS));
 }
 

@@ -227,11 +227,12 @@ typedef struct as_builder as_builder;
 
 /* A builder for the programs of contexts sharing objects with ctx (NULL:
  * the caller's context, jobs run on the calling thread). Worker threads
- * start at the first job, each with its own shared context (up to
- * $ALGSURF_BUILD_THREADS, default one fewer than the cores, at most
- * AS_BUILD_MAX_WORKERS; 0 builds on the calling thread); where a shared
- * context cannot be made, the calling thread builds alone. gl, cache and
- * glsl_dir must outlive the builder. */
+ * start at the first job, each with its own shared context: as many as
+ * $ALGSURF_BUILD_THREADS says (0: the calling thread builds), else one
+ * fewer than the cores unless the load average shows no idle core, at
+ * most AS_BUILD_MAX_WORKERS; where a shared context cannot be made, the
+ * calling thread builds alone. gl, cache and glsl_dir must outlive the
+ * builder. */
 #define AS_BUILD_MAX_WORKERS 4
 as_status as__builder_create(as_ctx *ctx, const as_gl *gl,
                              const as_pcache *cache, const char *glsl_dir,
