@@ -51,6 +51,9 @@ extern "C" {
 #define AS_MAX_IMAGE_SIDE 16384
 /* Most pixels in one image of the GL renderer (64 Mpixel). */
 #define AS_MAX_IMAGE_PIXELS (64 * 1024 * 1024)
+/* Most CPU threads of a frame (as_render_opts.threads; more count as
+ * this many). */
+#define AS_MAX_THREADS 64
 
 /* ------------------------------------------------------------------ */
 /* Errors                                                             */
@@ -492,6 +495,10 @@ typedef struct as_render_opts {
     int kernels;            /* an as_kernel_style: how the kernels are
                                written                                     */
     as_precondition precondition;
+    int threads;            /* CPU threads of the frame plan and the double
+                               re-trace: 0 = one per online CPU (at most
+                               32), 1 = the calling thread alone; the
+                               picture is the same for any count          */
 } as_render_opts;
 
 typedef struct as_render_stats {

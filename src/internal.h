@@ -27,6 +27,40 @@ void as__error_prefix(const char *fmt, ...)
 /* Forget the current message (after a failure that was handled). */
 void as__error_clear(void);
 
+/* ---- the thread pool of the CPU side of a frame (pool.c) ---- */
+
+/* Threads a pool has by default (one per online CPU) at most; the most
+ * asked for is AS_MAX_THREADS (algsurf.h). */
+#define AS_DEFAULT_MAX_THREADS 32
+
+/* A parallel loop over items 0..n-1: body(arg, worker, begin, end) runs
+ * each chunk of `chunk` items (0: 1) on some thread, worker (0 for the
+ * caller, below as__pool_threads) naming the thread for per-worker
+ * scratch; every thread that joined the run then calls finish (if not
+ * NULL) once, on that thread. */
+typedef struct as__pool_loop {
+    size_t n, chunk;
+    void (*body)(void *arg, int worker, size_t begin, size_t end);
+    void (*finish)(void *arg, int worker);
+    void *arg;
+} as__pool_loop;
+
+typedef struct as__pool as__pool;
+
+/* The thread count for an asked one: itself (at most AS_MAX_THREADS), or
+ * for 0 one per online CPU, at most AS_DEFAULT_MAX_THREADS. */
+int as__threads_resolve(int asked);
+/* A pool of `threads` workers, the caller included (threads - 1 of its
+ * own, fewer if some cannot start). NULL for one worker or when none
+ * could start: a NULL pool runs every loop in the caller. */
+as__pool *as__pool_create(int threads);
+void as__pool_destroy(as__pool *p);
+/* Workers, the caller included (1 for NULL). */
+int as__pool_threads(const as__pool *p);
+/* Run the loop; returns when every item is done. Not reentrant: one run
+ * at a time per pool. */
+void as__pool_run(as__pool *p, const as__pool_loop *loop);
+
 /* ---- trivariate polynomials in monomial form (poly.c) ---- */
 
 /* Coefficients of x^i y^j z^k, i+j+k <= deg, in a cube of side deg+1:
@@ -206,7 +240,7 @@ int as__cell_empty(int d, const double *b, double margin);
 /* Subdivide the clip region up to max_level levels (and a budget of
  * Bernstein forms by degree) and keep the cells not shown empty. */
 as_status as__octree_build(const as_equation *eq, const as_clip *clip,
-                           int max_level, as_octree *o);
+                           int max_level, as__pool *pool, as_octree *o);
 void as__octree_free(as_octree *o);
 /* A cell's (lo[3], hi[3]) image rectangle (px0, px1, py0, py1; all of
  * the plane if it straddles the eye's plane) and its range of w. */
@@ -409,7 +443,33 @@ typedef struct as_plan_opts {
     int whole_depth;          /* nonzero: no octree; slabs cover each
                                  tile's whole depth range (the singularity
                                  measure of a miss looks along all of it) */
+    as__pool *pool;           /* the octree and the tiles on these
+                                 threads; NULL: on the caller's alone (the
+                                 plan is the same either way)             */
 } as_plan_opts;
+
+/* One worker's scratch for the tiles' slabs (plan.c): the VFF's work
+ * space, a slab's form, the halves of split slabs waiting their turn, and
+ * the live slabs' coefficients staged before the layout (nstage of them,
+ * of the tiles this worker took); the lowest tile whose slabs failed here
+ * (-1: none), with its status and message. */
+typedef struct as__plan_scratch {
+    double *vff_work, *gtmp, *halves, *stage;
+    size_t nstage;
+    size_t vff_work_cap, gtmp_cap, halves_cap, stage_cap;
+    long fail_tile;
+    as_status fail;
+    char msg[256];
+} as__plan_scratch;
+
+/* A tile's slabs as a worker left them: how many, the worker and the
+ * first of its staged slabs that hold the live ones, the splits, and the
+ * largest |g| before scaling. */
+typedef struct as__plan_tile {
+    int count, worker, split;
+    size_t first;
+    double gmax;
+} as__plan_tile;
 
 /* One frame, planned on the CPU: the tiles with their own frustum part
  * and near/far range, the depth slabs with their VFF coefficients, the
@@ -451,13 +511,14 @@ typedef struct as_plan {
     uint64_t oct_key;
     int oct_built;
     uint64_t *occ;
-    /* scratch and capacities: slab coefficients staged before the
-     * layout, slab ranges and liveness per tile, halves of split slabs
-     * waiting their turn */
-    double *vff_work, *gtmp, *stage, *slabw, *halves;
-    size_t nstage;
-    size_t tiles_cap, tile_slot_cap, slots_cap, g_cap, h_cap, vff_work_cap,
-        gtmp_cap, occ_cap, stage_cap, slabw_cap, gmag_cap, halves_cap;
+    /* scratch and capacities: per worker (nscr made), slab ranges and
+     * liveness per tile, each tile's slabs */
+    as__plan_scratch *scr;
+    int nscr;
+    double *slabw;
+    as__plan_tile *tout;
+    size_t tiles_cap, tile_slot_cap, slots_cap, g_cap, h_cap, occ_cap,
+        slabw_cap, gmag_cap, scr_cap, tout_cap;
 } as_plan;
 
 void as__plan_init(as_plan *p);
@@ -475,11 +536,13 @@ int as__plan_row_len(int d);
  * traced again in double from f over their tiles' live slabs
  * (as__retrace_ray), each as a patch of four words: the pixel, the
  * depth's bits (-1 for a miss), RGBA8 shaded with style, 0 (retrace.c);
- * *balled: how many of them the ball fall-back traced. */
+ * *balled: how many of them the ball fall-back traced. On the pool's
+ * threads (NULL: the caller's alone); the patches are the same either
+ * way. */
 as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              const as_frustum *fr, const as_clip *clip,
-                             const as_style *style, size_t n,
-                             const uint32_t *pixels, uint32_t *patches,
-                             size_t *balled);
+                             const as_style *style, as__pool *pool,
+                             size_t n, const uint32_t *pixels,
+                             uint32_t *patches, size_t *balled);
 
 #endif /* ALGSURF_INTERNAL_H */

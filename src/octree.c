@@ -220,8 +220,126 @@ static int child_crosses(const double *v, int ch)
     return pos && neg;
 }
 
+/* One level of the octree on the pool: the cells cur[0..ncur), their
+ * children's tests per cell (kept results in cell order, so the octree is
+ * the same for any thread count). */
+typedef struct level_job {
+    const as_equation *eq;
+    const as_clip *clip;
+    const double *cur;
+    uint8_t *test, *keep; /* per cell: children to test, children kept */
+    double *work;         /* per worker: nwork + (d+1)^3 doubles        */
+    size_t nwork;
+} level_job;
+
+/* Child ch (a bit per axis: the upper half) of the box blo..bhi. */
+static void child_box(const double *blo, const double *bhi, int ch,
+                      double lo[3], double hi[3])
+{
+    for (int i = 0; i < 3; i++) {
+        double mid = 0.5 * (blo[i] + bhi[i]);
+        lo[i] = (ch >> i & 1) ? mid : blo[i];
+        hi[i] = (ch >> i & 1) ? bhi[i] : mid;
+    }
+}
+
+/* First pass: per cell, the children that meet the clip region (keep)
+ * and, of those, the ones whose sign samples do not show a crossing
+ * (test): they need their Bernstein coefficients. */
+static void level_samples(void *arg, int w, size_t begin, size_t end)
+{
+    level_job *j = arg;
+    double *work = j->work + (size_t)w * (j->nwork + as__cube(j->eq->poly.deg));
+    for (size_t c = begin; c < end; c++) {
+        const double *blo = j->cur + 6 * c, *bhi = blo + 3;
+        double v[GRID_SAMPLES];
+        unsigned keep = 0, test = 0;
+        parent_samples(j->eq, blo, bhi, work, v);
+        for (int ch = 0; ch < 8; ch++) {
+            double lo[3], hi[3];
+            child_box(blo, bhi, ch, lo, hi);
+            if (!box_in_clip(j->clip, lo, hi))
+                continue;
+            keep |= 1u << ch;
+            if (!child_crosses(v, ch))
+                test |= 1u << ch;
+        }
+        j->keep[c] = (uint8_t)keep;
+        j->test[c] = (uint8_t)test;
+    }
+}
+
+/* Second pass: the tested children shown empty leave keep. */
+static void level_bernstein(void *arg, int w, size_t begin, size_t end)
+{
+    level_job *j = arg;
+    int d = j->eq->poly.deg;
+    double *work = j->work + (size_t)w * (j->nwork + as__cube(d));
+    double *bern = work + j->nwork;
+    for (size_t c = begin; c < end; c++) {
+        const double *blo = j->cur + 6 * c, *bhi = blo + 3;
+        for (int ch = 0; ch < 8; ch++) {
+            double lo[3], hi[3];
+            if (!(j->test[c] >> ch & 1))
+                continue;
+            child_box(blo, bhi, ch, lo, hi);
+            double margin = as__cell_bernstein(&j->eq->poly, lo, hi, work,
+                                               bern);
+            if (as__cell_empty(d, bern, margin))
+                j->keep[c] &= (uint8_t)~(1u << ch);
+        }
+    }
+}
+
+/* Cells below which a level's sign samples stay on the caller's thread. */
+#define OCTREE_PARALLEL_CELLS 64
+
+/* Chunks of cells a claim takes: some per worker, so that the claims'
+ * cost stays small and the last ones still balance. */
+static size_t cell_chunk(size_t ncells, const as__pool *pool)
+{
+    return AS_MAX(1, ncells / (8 * (size_t)as__pool_threads(pool)));
+}
+
+/* One level: every cell of j->cur split in eight, its children that meet
+ * the clip region and cannot be shown empty into next, in order. Once the
+ * budget of Bernstein forms is spent, the rest of the level's cells stay
+ * whole (the budget is counted in cell order, as one thread would). */
+static int octree_level(level_job *j, size_t ncur, int budget,
+                        int *evaluated, as__pool *pool, double *next)
+{
+    /* 35 values of f a cell: the first levels' few cells stay on this
+     * thread */
+    as__pool *sp = ncur >= OCTREE_PARALLEL_CELLS ? pool : NULL;
+    as__pool_run(sp, &(as__pool_loop){.n = ncur,
+                                      .chunk = cell_chunk(ncur, sp),
+                                      .body = level_samples, .arg = j});
+    size_t cut = 0; /* the cells before cut take their Bernstein tests */
+    for (; cut < ncur && *evaluated < budget; cut++)
+        for (unsigned t = j->test[cut]; t; t &= t - 1)
+            ++*evaluated;
+    as__pool *bp = cut > 1 ? pool : NULL;
+    as__pool_run(bp, &(as__pool_loop){.n = cut,
+                                      .chunk = cell_chunk(cut, bp),
+                                      .body = level_bernstein, .arg = j});
+    int nnext = 0;
+    for (size_t c = 0; c < ncur; c++) {
+        const double *blo = j->cur + 6 * c, *bhi = blo + 3;
+        if (c >= cut) {
+            memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
+            continue;
+        }
+        for (int ch = 0; ch < 8; ch++)
+            if (j->keep[c] >> ch & 1) {
+                child_box(blo, bhi, ch, next + 6 * nnext, next + 6 * nnext + 3);
+                nnext++;
+            }
+    }
+    return nnext;
+}
+
 as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
-                           int max_level, as_octree *o)
+                           int max_level, as__pool *pool, as_octree *o)
 {
     const as_poly *p = &eq->poly;
     memset(o, 0, sizeof *o);
@@ -230,58 +348,33 @@ as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
     int d = p->deg;
     if (clip.kind == AS_CLIP_NONE || d < 1)
         return AS_OK; /* o->valid = 0: nothing to fit to */
-    int budget = cell_budget(d);
+    int budget = cell_budget(d), workers = as__pool_threads(pool);
     size_t cap = AS_OCTREE_MAX_CELLS;
-    double *cur = malloc(cap * 6 * sizeof *cur);
-    double *next = malloc(cap * 6 * sizeof *next);
     size_t nwork = AS_MAX(as__cell_work_size(d),
                           as__program_work_size(&eq->prog));
-    double *work = malloc((nwork + (size_t)(d + 1) * (d + 1) * (d + 1)) *
+    double *cur = malloc(cap * 6 * sizeof *cur);
+    double *next = malloc(cap * 6 * sizeof *next);
+    double *work = malloc((size_t)workers * (nwork + as__cube(d)) *
                           sizeof *work);
-    if (!cur || !next || !work) {
+    uint8_t *flags = malloc(cap / 8 * 2);
+    if (!cur || !next || !work || !flags) {
         free(cur);
         free(next);
         free(work);
+        free(flags);
         return as__fail(AS_ERR_NOMEM, "out of memory for the octree");
     }
-    double *bern = work + nwork;
+    level_job j = {eq, &clip, cur, flags, flags + cap / 8, work, nwork};
     int ncur = 1;
     root_box(&clip, cur, cur + 3);
     int level = 0;
     /* Level by level: split every kept cell in eight, keep the children
-     * that meet the clip region and cannot be shown empty. Once the
-     * budget is spent, the rest of the level's cells stay whole. */
+     * that meet the clip region and cannot be shown empty. */
     while (level < max_level && ncur > 0 && 8 * (size_t)ncur <= cap &&
            o->evaluated < budget) {
-        int nnext = 0;
-        for (int c = 0; c < ncur; c++) {
-            const double *blo = cur + 6 * c, *bhi = blo + 3;
-            if (o->evaluated >= budget) {
-                memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
-                continue;
-            }
-            double v[GRID_SAMPLES];
-            parent_samples(eq, blo, bhi, work, v);
-            for (int ch = 0; ch < 8; ch++) {
-                double lo[3], hi[3];
-                for (int i = 0; i < 3; i++) {
-                    double mid = 0.5 * (blo[i] + bhi[i]);
-                    lo[i] = (ch >> i & 1) ? mid : blo[i];
-                    hi[i] = (ch >> i & 1) ? bhi[i] : mid;
-                }
-                if (!box_in_clip(&clip, lo, hi))
-                    continue;
-                if (!child_crosses(v, ch)) {
-                    o->evaluated++;
-                    double margin = as__cell_bernstein(p, lo, hi, work, bern);
-                    if (as__cell_empty(d, bern, margin))
-                        continue;
-                }
-                memcpy(next + 6 * nnext, lo, sizeof lo);
-                memcpy(next + 6 * nnext + 3, hi, sizeof hi);
-                nnext++;
-            }
-        }
+        j.cur = cur;
+        int nnext = octree_level(&j, (size_t)ncur, budget, &o->evaluated,
+                                 pool, next);
         double *t = cur;
         cur = next;
         next = t;
@@ -290,6 +383,7 @@ as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
     }
     free(next);
     free(work);
+    free(flags);
     o->cells = cur;
     o->ncells = ncur;
     o->level = level;

@@ -28,11 +28,15 @@ void as__plan_free(as_plan *p)
     free(p->slots);
     free(p->g);
     free(p->h);
-    free(p->vff_work);
-    free(p->gtmp);
-    free(p->halves);
+    for (int w = 0; w < p->nscr; w++) {
+        free(p->scr[w].vff_work);
+        free(p->scr[w].gtmp);
+        free(p->scr[w].halves);
+        free(p->scr[w].stage);
+    }
+    free(p->scr);
+    free(p->tout);
     free(p->occ);
-    free(p->stage);
     free(p->gmag);
     free(p->slabw);
     as__octree_free(&p->oct);
@@ -100,7 +104,7 @@ static uint64_t octree_key(const as_equation *eq, const as_clip *clip)
  * does not depend on the view), and the tiles fitted to it. */
 static as_status fit_to_octree(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, const as_clip *clip,
-                               int whole_depth)
+                               int whole_depth, as__pool *pool)
 {
     size_t nt = (size_t)p->tx * p->ty;
     if (whole_depth) { /* every depth bin of every tile, no octree */
@@ -115,7 +119,8 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
         as__octree_free(&p->oct);
         p->oct_built = 0;
         as_status st = as__octree_build(
-            eq, clip, as__octree_levels_for_degree(eq->poly.deg), &p->oct);
+            eq, clip, as__octree_levels_for_degree(eq->poly.deg), pool,
+            &p->oct);
         if (st != AS_OK)
             return st;
         p->oct_built = 1;
@@ -223,52 +228,55 @@ static void store_slab(int d, const double *g, double *dst)
  * one would not decide otherwise. */
 #define HALF_ERR_MAX(d) (0.01 * AS_FLOAT_POLY_ERR(d))
 
-/* Slab k's form into p->gtmp with its estimate: with pop, the back half
+/* Slab k's form into s->gtmp with its estimate: with pop, the back half
  * that a split left on top of the stack (slab k's), else interpolated
  * from f. */
-static as_status slab_form(as_plan *p, const as_equation *eq,
+static as_status slab_form(as__plan_scratch *s, const as_equation *eq,
                            const as_frustum *fr, const as_tile *t,
                            double wa, double wb, int pop, int *npend,
                            as_slab_est *pend, as_slab_est *e)
 {
-    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    int d = eq->poly.deg;
+    size_t n3 = as__cube(d);
     if (pop && *npend > 0) {
         *e = pend[--*npend];
-        if (e->err <= HALF_ERR_MAX(p->deg)) {
-            memcpy(p->gtmp, p->halves + *npend * n3, n3 * sizeof *p->gtmp);
+        if (e->err <= HALF_ERR_MAX(d)) {
+            memcpy(s->gtmp, s->halves + *npend * n3, n3 * sizeof *s->gtmp);
             return AS_OK;
         }
     }
     as_trilinear L;
     as__slab_map(fr, t, wa, wb, &L);
-    return as__slab_vff(eq, &L, p->vff_work, p->gtmp, e);
+    return as__slab_vff(eq, &L, s->vff_work, s->gtmp, e);
 }
 
-/* Halve slab k (its form in p->gtmp, estimate *e): the back half goes
+/* Halve slab k (its form in s->gtmp, estimate *e): the back half goes
  * on the stack, the front half and its estimate replace slab k's.
  * Returns whether the front half may be used as it is (else it is
  * interpolated from f). */
-static int halve(as_plan *p, as_slab_est *e, int *npend, as_slab_est *pend)
+static int halve(as__plan_scratch *s, int d, as_slab_est *e, int *npend,
+                 as_slab_est *pend)
 {
-    size_t n3 = (size_t)(p->deg + 1) * (p->deg + 1) * (p->deg + 1);
+    size_t n3 = as__cube(d);
     as_slab_est ef;
-    as__slab_half(p->deg, p->gtmp, e, 1, p->halves + *npend * n3,
-                  &pend[*npend]);
+    as__slab_half(d, s->gtmp, e, 1, s->halves + *npend * n3, &pend[*npend]);
     ++*npend;
-    as__slab_half(p->deg, p->gtmp, e, 0, p->gtmp, &ef);
+    as__slab_half(d, s->gtmp, e, 0, s->gtmp, &ef);
     *e = ef;
-    return ef.err <= HALF_ERR_MAX(p->deg);
+    return ef.err <= HALF_ERR_MAX(d);
 }
 
 /* One tile's slabs, front to back: the octree's bins in p->slabs shares,
  * each halved while split_again says so and room is left. A half comes
  * from its slab by subdivision in double where that keeps the error
  * estimate small (docs/DESIGN.md, "Per-slab precision"), else from f.
- * Each live slab's coefficients go to the staging buffer at *nstage;
- * ranges and liveness to wa, wb, live. Returns the count. */
-static int tile_slabs(as_plan *p, const as_equation *eq,
-                      const as_frustum *fr, size_t ti, double *wa,
-                      double *wb, int *live, as_status *st)
+ * Each live slab's coefficients go to the worker's staging buffer s;
+ * ranges and liveness to wa, wb, live; the splits and largest |g| to
+ * *out. Returns the count. */
+static int tile_slabs(const as_plan *p, as__plan_scratch *s,
+                      const as_equation *eq, const as_frustum *fr,
+                      size_t ti, double *wa, double *wb, int *live,
+                      as__plan_tile *out, as_status *st)
 {
     const as_tile *t = &p->tiles[ti];
     int d = p->deg, ns = as__slabs_fit(t, p->occ[ti], p->slabs, wa, wb);
@@ -283,34 +291,34 @@ static int tile_slabs(as_plan *p, const as_equation *eq,
     *st = AS_OK;
     for (int k = 0; k < ns;) {
         if (!have &&
-            (*st = slab_form(p, eq, fr, t, wa[k], wb[k], pop, &npend, pend,
+            (*st = slab_form(s, eq, fr, t, wa[k], wb[k], pop, &npend, pend,
                              &e)) != AS_OK)
             return 0;
         have = 0;
         pop = 1;
         hits = 0;
         if (ns < most && wb[k] - wa[k] > 1e-6 &&
-            split_again(d, p->gtmp, &e, resolved, &hits)) {
+            split_again(d, s->gtmp, &e, resolved, &hits)) {
             memmove(wa + k + 1, wa + k, (size_t)(ns - k) * sizeof *wa);
             memmove(wb + k + 1, wb + k, (size_t)(ns - k) * sizeof *wb);
             wb[k] = wa[k + 1] = 0.5 * (wa[k] + wb[k]);
             ns++;
-            p->stats.slabs_split++;
-            have = halve(p, &e, &npend, pend);
+            out->split++;
+            have = halve(s, d, &e, &npend, pend);
             pop = have; /* a front half to interpolate is not stacked */
             continue;   /* the front half first */
         }
-        p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, e.gmax);
+        out->gmax = fmax(out->gmax, e.gmax);
         resolved |= hits;
         live[k] = e.live;
         if (e.live) {
-            if (!as__grow((void **)&p->stage, &p->stage_cap,
-                          (p->nstage + 1) * per * sizeof(double))) {
+            if (!as__grow((void **)&s->stage, &s->stage_cap,
+                          (s->nstage + 1) * per * sizeof(double))) {
                 *st = as__fail(AS_ERR_NOMEM, "out of memory for slabs");
                 return 0;
             }
-            store_slab(d, p->gtmp, p->stage + p->nstage * per);
-            p->nstage++;
+            store_slab(d, s->gtmp, s->stage + s->nstage * per);
+            s->nstage++;
         }
         k++;
     }
@@ -331,15 +339,14 @@ static void slot_magnitudes(int d, const double *g, int live, float *m)
     }
 }
 
-/* The slots: smax per active tile, its slabs from the staging buffer in
- * order, the rest marked empty; tile_slot (holding the slab counts on
- * entry) gets each tile's first slot. */
+/* The slots: smax per active tile, its slabs from its worker's staging
+ * buffer in order, the rest marked empty; tile_slot gets each tile's
+ * first slot. */
 static as_status lay_out_slots(as_plan *p, int smax, size_t per)
 {
     size_t ntiles = (size_t)p->tx * p->ty, nact = 0;
-    int32_t *count = p->tile_slot;
     for (size_t i = 0; i < ntiles; i++)
-        nact += count[i] > 0;
+        nact += p->tout[i].count > 0;
     size_t bytes = AS_MAX(nact, 1) * smax * per * sizeof(double);
     size_t nn = (size_t)(p->deg + 1) * (p->deg + 1);
     if (!as__grow(&p->g, &p->g_cap, bytes) ||
@@ -352,27 +359,28 @@ static as_status lay_out_slots(as_plan *p, int smax, size_t per)
                         nact * smax);
     p->slabs = smax;
     p->nslots = 0;
-    size_t next = 0; /* staged slab */
     const double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
                  *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
     for (size_t i = 0; i < ntiles; i++) {
         const as_tile *t = &p->tiles[i];
-        int c = count[i];
+        const as__plan_tile *to = &p->tout[i];
+        int c = to->count;
         p->tile_slot[i] = c > 0 ? p->nslots : -1;
         if (c == 0) {
             p->tiles[i].active = 0;
             continue;
         }
+        const double *src = p->scr[to->worker].stage + to->first * per;
         for (int k = 0; k < smax; k++) {
             int slot = p->nslots++, live = k < c && lv[i * AS_PLAN_MAX_SLABS + k];
             double *dst = (double *)p->g + (size_t)slot * per;
             float *sl = p->slots + AS_PLAN_SLOT_FLOATS * slot;
             set4(sl, t->pa, t->pb, t->qa, t->qb);
-            /* stage is NULL when no slab is live anywhere */
-            slot_magnitudes(p->deg, live ? p->stage + next * per : NULL,
-                            live, p->gmag + (size_t)slot * nn);
+            slot_magnitudes(p->deg, live ? src : NULL, live,
+                            p->gmag + (size_t)slot * nn);
             if (live) {
-                memcpy(dst, p->stage + next++ * per, per * sizeof *dst);
+                memcpy(dst, src, per * sizeof *dst);
+                src += per;
                 set4(sl + 4, wa[i * AS_PLAN_MAX_SLABS + k],
                      wb[i * AS_PLAN_MAX_SLABS + k], t->p0, t->q0);
             } else { /* a w range past the frustum: no ray enters it */
@@ -387,43 +395,127 @@ static as_status lay_out_slots(as_plan *p, int smax, size_t per)
     return AS_OK;
 }
 
-/* Every active tile's slabs, fitted to the octree's cells, each with its
- * own VFF interpolated from f, in double (p->g), with the same number of
- * slots per tile (the most any tile needed; the rest marked empty).
- * to_float converts them once the precision is chosen. */
-static as_status compute_tiles(as_plan *p, const as_equation *eq,
-                               const as_frustum *fr)
+/* Per-worker scratch for `workers` workers: the work space of the VFF,
+ * a slab's form and the stack of halves, grown here; the staging buffer
+ * (grown by its worker), emptied. */
+static as_status plan_scratch(as_plan *p, const as_equation *eq,
+                              int workers)
 {
-    int d = p->deg, n = d + 1;
-    size_t n3 = (size_t)n * n * n, ntiles = (size_t)p->tx * p->ty;
-    size_t per = (size_t)n * n * as__plan_row_len(d);
-    if (!as__grow((void **)&p->vff_work, &p->vff_work_cap,
-                  as_vff_work_size(eq) * sizeof(double)) ||
-        !as__grow((void **)&p->gtmp, &p->gtmp_cap, n3 * sizeof(double)) ||
-        !as__grow((void **)&p->halves, &p->halves_cap,
-                  AS_PLAN_MAX_SLABS * n3 * sizeof(double)) ||
-        !as__grow((void **)&p->slabw, &p->slabw_cap,
-                  ntiles * AS_PLAN_MAX_SLABS * 3 * sizeof(double)))
-        return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles of "
-                        "degree %d", ntiles, d);
-    int *count = p->tile_slot; /* slab counts first, slots below */
+    size_t n3 = as__cube(p->deg);
+    if (workers > p->nscr) {
+        if (!as__grow((void **)&p->scr, &p->scr_cap,
+                      (size_t)workers * sizeof *p->scr))
+            return as__fail(AS_ERR_NOMEM, "out of memory");
+        memset(p->scr + p->nscr, 0,
+               (size_t)(workers - p->nscr) * sizeof *p->scr);
+        p->nscr = workers;
+    }
+    for (int w = 0; w < workers; w++) {
+        as__plan_scratch *s = &p->scr[w];
+        if (!as__grow((void **)&s->vff_work, &s->vff_work_cap,
+                      as_vff_work_size(eq) * sizeof(double)) ||
+            !as__grow((void **)&s->gtmp, &s->gtmp_cap, n3 * sizeof(double)) ||
+            !as__grow((void **)&s->halves, &s->halves_cap,
+                      AS_PLAN_MAX_SLABS * n3 * sizeof(double)))
+            return as__fail(AS_ERR_NOMEM, "out of memory for the slabs of "
+                            "degree %d", p->deg);
+        s->nstage = 0;
+        s->fail_tile = -1;
+    }
+    return AS_OK;
+}
+
+typedef struct tiles_job {
+    as_plan *p;
+    const as_equation *eq;
+    const as_frustum *fr;
+} tiles_job;
+
+/* Tiles begin..end-1 on worker w: their slabs into the tile's part of
+ * slabw, tout[i] and the worker's stage. A failure is kept with its
+ * message (this thread's) for the caller. */
+static void tiles_body(void *arg, int w, size_t begin, size_t end)
+{
+    tiles_job *j = arg;
+    as_plan *p = j->p;
+    as__plan_scratch *s = &p->scr[w];
+    size_t ntiles = (size_t)p->tx * p->ty;
     double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
            *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
-    int smax = 1;
-    p->nstage = 0;
-    for (size_t i = 0; i < ntiles; i++) {
-        count[i] = 0;
+    for (size_t i = begin; i < end; i++) {
+        as__plan_tile *to = &p->tout[i];
+        *to = (as__plan_tile){.worker = w, .first = s->nstage};
         if (!p->tiles[i].active)
             continue;
         int live[AS_PLAN_MAX_SLABS];
         as_status st;
         size_t o = i * AS_PLAN_MAX_SLABS;
-        count[i] = tile_slabs(p, eq, fr, i, wa + o, wb + o, live, &st);
-        if (st != AS_OK)
-            return st;
-        for (int k = 0; k < count[i]; k++)
+        to->count = tile_slabs(p, s, j->eq, j->fr, i, wa + o, wb + o, live,
+                               to, &st);
+        if (st != AS_OK) {
+            to->count = 0;
+            if (s->fail_tile < 0 || (size_t)s->fail_tile > i) {
+                s->fail_tile = (long)i;
+                s->fail = st;
+                snprintf(s->msg, sizeof s->msg, "%s", as_error_message());
+            }
+            continue;
+        }
+        for (int k = 0; k < to->count; k++)
             lv[o + k] = live[k];
-        smax = AS_MAX(smax, count[i]);
+    }
+}
+
+/* Multiply-adds of the tiles' slabs below which they are computed on the
+ * caller's thread alone: waking the pool costs more than it saves
+ * (docs/DESIGN.md, "The CPU side on all cores"). */
+#define PLAN_PARALLEL_WORK 2e5
+
+/* Every active tile's slabs, fitted to the octree's cells, each with its
+ * own VFF interpolated from f, in double (p->g), with the same number of
+ * slots per tile (the most any tile needed; the rest marked empty).
+ * Tiles are independent, so they go to the pool's workers; the layout
+ * takes them in tile order, whichever worker made them. to_float
+ * converts them once the precision is chosen. */
+static as_status compute_tiles(as_plan *p, const as_equation *eq,
+                               const as_frustum *fr, as__pool *pool)
+{
+    int d = p->deg, n = d + 1;
+    size_t ntiles = (size_t)p->tx * p->ty, nact = 0;
+    size_t per = (size_t)n * n * as__plan_row_len(d);
+    for (size_t i = 0; i < ntiles; i++)
+        nact += p->tiles[i].active != 0;
+    /* a slab: f at (d+1)^3 points, and three passes of (d+1)^4 */
+    double work = (double)nact * p->slabs * as__cube(d) *
+                  (eq->prog.nops + 3.0 * n);
+    if (work < PLAN_PARALLEL_WORK)
+        pool = NULL;
+    as_status st = plan_scratch(p, eq, as__pool_threads(pool));
+    if (st != AS_OK)
+        return st;
+    if (!as__grow((void **)&p->slabw, &p->slabw_cap,
+                  ntiles * AS_PLAN_MAX_SLABS * 3 * sizeof(double)) ||
+        !as__grow((void **)&p->tout, &p->tout_cap,
+                  ntiles * sizeof *p->tout))
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles of "
+                        "degree %d", ntiles, d);
+    (void)as_colloc_get(d); /* made here, not in the workers */
+    tiles_job job = {p, eq, fr};
+    as__pool_run(pool, &(as__pool_loop){.n = ntiles, .chunk = 1,
+                                        .body = tiles_body, .arg = &job});
+    /* the first failure in tile order, as the serial loop would stop */
+    const as__plan_scratch *bad = NULL;
+    for (int w = 0; w < as__pool_threads(pool); w++)
+        if (p->scr[w].fail_tile >= 0 &&
+            (!bad || p->scr[w].fail_tile < bad->fail_tile))
+            bad = &p->scr[w];
+    if (bad)
+        return as__fail(bad->fail, "%s", bad->msg);
+    int smax = 1;
+    for (size_t i = 0; i < ntiles; i++) {
+        smax = AS_MAX(smax, p->tout[i].count);
+        p->stats.slabs_split += p->tout[i].split;
+        p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, p->tout[i].gmax);
     }
     return lay_out_slots(p, smax, per);
 }
@@ -533,8 +625,9 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
     if (st != AS_OK)
         return st;
     as__tiles_fit(&frc, &clip, p->tx, p->ty, p->tiles);
-    if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth)) != AS_OK ||
-        (st = compute_tiles(p, eq, &frc)) != AS_OK)
+    if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.pool)) !=
+            AS_OK ||
+        (st = compute_tiles(p, eq, &frc, o.pool)) != AS_OK)
         return st;
     p->precision = choose_precision(&o);
     p->stats.precision = p->precision;

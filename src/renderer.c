@@ -58,6 +58,8 @@ struct as_renderer {
     int fb_w, fb_h;
     as_frustum fr;
     as_plan plan;           /* the CPU side of the frame (plan.c)          */
+    as__pool *pool;         /* its threads (pool.c; NULL: this one alone)  */
+    int pool_threads;       /* the count it was made for (0: not yet)      */
     uint32_t *retrace;      /* uncertain pixels, then their patches        */
     size_t retrace_cap;
     size_t scratch_size[AS_NBIND]; /* sizes of the GPU-only buffers        */
@@ -282,6 +284,7 @@ void as_renderer_destroy(as_renderer *r)
         r->ctx->destroy(r->ctx);
     free(r->glsl_dir);
     as__plan_free(&r->plan);
+    as__pool_destroy(r->pool);
     free(r->retrace);
     free(r->blocks);
     free(r->quads);
@@ -751,8 +754,8 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     double t0 = now_ms();
     size_t balled = 0;
     as_status st = as__retrace_pixels(pl, in->eq, &r->fr, in->clip,
-                                      in->style, count, list, patches,
-                                      &balled);
+                                      in->style, r->pool, count, list,
+                                      patches, &balled);
     stats->ball_pixels = (int)balled;
     stats->t_retrace_ms = now_ms() - t0;
     if (st != AS_OK)
@@ -1028,6 +1031,18 @@ static as_status check_size(const as_renderer *r, int w, int h)
     return AS_OK;
 }
 
+/* The pool for `threads` (as_render_opts), kept while the count stays:
+ * frames do not start threads. */
+static void ensure_pool(as_renderer *r, int threads)
+{
+    int n = as__threads_resolve(threads);
+    if (n == r->pool_threads)
+        return;
+    as__pool_destroy(r->pool);
+    r->pool = as__pool_create(n);
+    r->pool_threads = n;
+}
+
 static as_status draw_frame(as_renderer *r, const as_scene *scene,
                             const as_render_opts *o, as_render_stats *stats)
 {
@@ -1037,9 +1052,11 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     as_clip_resolve(&scene->clip, &clip);
     as_style_resolve(&scene->style, &style);
     as_plan *pl = &r->plan;
+    ensure_pool(r, o->threads);
     as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
                        .precision = o->precision, .coeffs = o->coeffs,
-                       .whole_depth = o->singularities != AS_SING_OFF};
+                       .whole_depth = o->singularities != AS_SING_OFF,
+                       .pool = r->pool};
     as_status st = as__plan_frame(pl, scene->eq, &r->fr, &clip, &po);
     if (st != AS_OK)
         return st;
@@ -1135,6 +1152,9 @@ as_status as_renderer_draw(as_renderer *r, const as_scene *scene, int width,
     if ((unsigned)o.precondition > AS_PRECOND_OFF)
         return as__fail(AS_ERR_ARG, "precondition %d: not auto, on or off",
                         (int)o.precondition);
+    if (o.threads < 0)
+        return as__fail(AS_ERR_ARG, "threads %d: not 0 (one per CPU) or "
+                        "a count", o.threads);
     r->sing = AS_SING_OFF;
     st = draw_frame(r, scene, &o, &stats);
     if (st == AS_OK)

@@ -11,10 +11,8 @@
 #include "internal.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 /* Halvings of a piece at most (2^12 pieces per interval). */
 #define RETRACE_DEPTH 12
@@ -409,7 +407,11 @@ static int retrace_one(const as_plan *pl, const as_equation *eq,
     return balled;
 }
 
-/* One worker's share of the list: pixels first, first + stride, ... */
+/* The list on the pool: chunks of pixels to any worker, each patch
+ * written at its pixel's place, so the result is the same for any thread
+ * count. Per worker: its work space, its ball fall-back (made on first use,
+ * destroyed on the same thread: FLINT's caches are per thread) and its
+ * count of balled pixels. */
 typedef struct retrace_job {
     const as_plan *pl;
     const as_equation *eq;
@@ -418,72 +420,61 @@ typedef struct retrace_job {
     const as_style *style;
     const uint32_t *pixels;
     uint32_t *patches;
-    size_t n, first, stride;
     double *work;
-    size_t balled; /* out: pixels the ball fall-back traced */
+    size_t ws;
+    as__ball_ray *ball[AS_MAX_THREADS];
+    size_t balled[AS_MAX_THREADS];
 } retrace_job;
 
-static void *retrace_worker(void *arg)
+static void retrace_body(void *arg, int w, size_t begin, size_t end)
 {
     retrace_job *j = arg;
-    as__ball_ray *ball = NULL; /* made on first use, in this thread */
-    for (size_t i = j->first; i < j->n; i += j->stride)
-        j->balled += (size_t)retrace_one(j->pl, j->eq, j->fr, j->clip,
-                                         j->style, j->pixels[i], j->work,
-                                         &ball, j->patches + 4 * i);
-    as__ball_ray_destroy(ball);
-    return NULL;
+    for (size_t i = begin; i < end; i++)
+        j->balled[w] += (size_t)retrace_one(
+            j->pl, j->eq, j->fr, j->clip, j->style, j->pixels[i],
+            j->work + (size_t)w * j->ws, &j->ball[w], j->patches + 4 * i);
 }
 
-/* Workers for n pixels: one per online CPU (at most RETRACE_THREADS), but
- * none idle for want of work (a pixel costs 10-30 us, a thread ~50 us). */
-#define RETRACE_THREADS 64
-#define RETRACE_PIXELS_PER_THREAD 64
-static int retrace_threads(size_t n)
+static void retrace_finish(void *arg, int w)
 {
-    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-    size_t t = cpus > 0 ? (size_t)cpus : 1;
-    if (t > RETRACE_THREADS)
-        t = RETRACE_THREADS;
-    if (t > n / RETRACE_PIXELS_PER_THREAD)
-        t = n / RETRACE_PIXELS_PER_THREAD;
-    return t > 0 ? (int)t : 1;
+    retrace_job *j = arg;
+    as__ball_ray_destroy(j->ball[w]);
+    j->ball[w] = NULL;
 }
+
+/* Pixels a claim takes: a pixel costs 10-30 us in double, a ray in balls
+ * some milliseconds, so claims stay small for the balance. */
+#define RETRACE_CHUNK 16
 
 as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              const as_frustum *fr, const as_clip *clip,
-                             const as_style *style, size_t n,
-                             const uint32_t *pixels, uint32_t *patches,
-                             size_t *balled)
+                             const as_style *style, as__pool *pool,
+                             size_t n, const uint32_t *pixels,
+                             uint32_t *patches, size_t *balled)
 {
-    int nt = retrace_threads(n);
+    if (n <= RETRACE_CHUNK)
+        pool = NULL;
+    int nt = as__pool_threads(pool);
+    retrace_job *j = calloc(1, sizeof *j);
     size_t ws = as__retrace_work_size(eq);
     double *work = malloc((size_t)nt * ws * sizeof *work);
-    if (!work)
+    if (!j || !work) {
+        free(j);
+        free(work);
         return as__fail(AS_ERR_NOMEM, "out of memory");
+    }
     (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
-    retrace_job job[RETRACE_THREADS];
-    pthread_t th[RETRACE_THREADS];
-    int running[RETRACE_THREADS] = {0};
     for (int t = 0; t < nt; t++)
         as__retrace_work_init(eq, work + t * ws);
-    for (int t = 0; t < nt; t++)
-        job[t] = (retrace_job){pl, eq, fr, clip, style, pixels, patches,
-                               n, (size_t)t, (size_t)nt, work + t * ws, 0};
-    /* Worker 0, and any whose thread could not start, run here: a failed
-     * start costs only time. */
-    for (int t = 1; t < nt; t++)
-        running[t] = pthread_create(&th[t], NULL, retrace_worker,
-                                    &job[t]) == 0;
-    for (int t = 0; t < nt; t++)
-        if (!running[t])
-            retrace_worker(&job[t]);
-    for (int t = 1; t < nt; t++)
-        if (running[t])
-            pthread_join(th[t], NULL);
+    *j = (retrace_job){pl, eq, fr, clip, style, pixels, patches, work, ws,
+                       {0}, {0}};
+    as__pool_run(pool, &(as__pool_loop){.n = n, .chunk = RETRACE_CHUNK,
+                                        .body = retrace_body,
+                                        .finish = retrace_finish, .arg = j});
     *balled = 0;
     for (int t = 0; t < nt; t++)
-        *balled += job[t].balled;
+        *balled += j->balled[t];
     free(work);
+    free(j);
     return AS_OK;
 }

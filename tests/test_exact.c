@@ -627,8 +627,8 @@ static void test_retrace_chmutov24(void **state)
     for (int i = 0; i < NP; i++)
         pix[i] = (uint32_t)pq[2 * i] | (uint32_t)pq[2 * i + 1] << 16;
     size_t balled;
-    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NP, pix, patch,
-                             &balled));
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, NP, pix,
+                             patch, &balled));
     double *w = malloc(N * N * sizeof *w);
     uint8_t *st = malloc(N * N);
     assert_non_null(w);

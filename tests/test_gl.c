@@ -467,6 +467,56 @@ static void test_precision_auto(void **state)
     as_renderer_destroy(r);
 }
 
+/* The same frame on one CPU thread and on three (the plan and the
+ * double re-trace on a pool, src/pool.c): surf's degree-16 scene, default
+ * options (precision auto, antialiasing), where many pixels are traced
+ * again and some of them in ball arithmetic; colour, depth and the plan's
+ * statistics identical, and a negative count refused. */
+static void test_threads_same_frame(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    int w = 128, h = 120;
+    size_t n = (size_t)w * h;
+    as_scene s;
+    as_scene_init(&s);
+    TU_OK(as_scene_load_file(&s, "bench/scenes/chmutov_pn_16.surf"));
+    TU_OK(as_scene_compile(&s));
+    uint8_t *rgba[2];
+    float *depth[2];
+    as_render_stats st[2];
+    for (int k = 0; k < 2; k++) {
+        rgba[k] = malloc(4 * n);
+        depth[k] = malloc(n * sizeof *depth[k]);
+        assert_non_null(rgba[k]);
+        assert_non_null(depth[k]);
+        as_render_opts o = {.threads = k ? 3 : 1};
+        TU_OK(as_renderer_draw(r, &s, w, h, &o, &st[k]));
+        TU_OK(as_renderer_read(r, rgba[k], depth[k]));
+    }
+    printf("    %d pixels traced again (%d in balls), %d slabs split\n",
+           st[0].retraced_pixels, st[0].ball_pixels, st[0].slabs_split);
+    assert_true(st[0].retraced_pixels > 100);
+    assert_true(st[0].ball_pixels > 0);
+    assert_memory_equal(rgba[0], rgba[1], 4 * n);
+    assert_memory_equal(depth[0], depth[1], n * sizeof *depth[0]);
+    assert_int_equal(st[0].retraced_pixels, st[1].retraced_pixels);
+    assert_int_equal(st[0].ball_pixels, st[1].ball_pixels);
+    assert_int_equal(st[0].slabs_split, st[1].slabs_split);
+    assert_int_equal(st[0].slabs_empty, st[1].slabs_empty);
+    assert_int_equal(st[0].octree_cells, st[1].octree_cells);
+    assert_int_equal(st[0].aa_pixels, st[1].aa_pixels);
+    as_render_opts bad = {.threads = -1};
+    assert_int_equal(as_renderer_draw(r, &s, w, h, &bad, NULL), AS_ERR_ARG);
+    for (int k = 0; k < 2; k++) {
+        free(rgba[k]);
+        free(depth[k]);
+    }
+    as_scene_free(&s);
+    as_renderer_destroy(r);
+}
+
 /* High-degree surfaces with the default clip sphere (radius 2) instead of
  * their own box, as a user's own equation is drawn, default options:
  * hit/miss on >= 99.95% of all pixels, |dw| <= 1e-4 on >= 99.95% of
@@ -831,6 +881,7 @@ int main(void)
         cmocka_unit_test(test_precondition_sheets),
         cmocka_unit_test(test_coefficient_paths),
         cmocka_unit_test(test_precision_auto),
+        cmocka_unit_test(test_threads_same_frame),
         cmocka_unit_test(test_default_clip_egl),
         cmocka_unit_test(test_default_clip_osmesa),
         cmocka_unit_test(test_sizes),

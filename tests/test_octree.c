@@ -185,7 +185,7 @@ static void test_octree_keeps_the_surface(void **state)
     free(text);
     as_clip clip = {AS_CLIP_SPHERE, {0, 0, 0}, 2, {0}, {0}};
     as_octree o;
-    TU_OK(as__octree_build(eq, &clip, 5, &o));
+    TU_OK(as__octree_build(eq, &clip, 5, NULL, &o));
     printf("    Chmutov 16, sphere 2: %d cells kept at level %d, %d "
            "evaluated\n", o.ncells, o.level, o.evaluated);
     assert_true(o.valid && o.level >= 4);
@@ -229,7 +229,7 @@ static void test_dropped_cells_have_one_sign(void **state)
     as_equation *eq = tu_parse("x^2 + y^2 + z^2 - 1");
     as_clip clip = {AS_CLIP_BOX, {0}, 0, {-1.5, -1.5, -1.5}, {1.5, 1.5, 1.5}};
     as_octree o;
-    TU_OK(as__octree_build(eq, &clip, 4, &o));
+    TU_OK(as__octree_build(eq, &clip, 4, NULL, &o));
     assert_int_equal(o.level, 4);
     int m = 1 << o.level, dropped = 0;
     double h = 3.0 / m;
@@ -319,7 +319,7 @@ static void test_tiles_and_slabs_hold_the_hits(void **state)
     int W = 64, H = 48, tx = 8, ty = 8, S = 3;
     TU_OK(as_frustum_fit(&cam, &clip, W, H, &fr));
     as_octree o;
-    TU_OK(as__octree_build(eq, &clip, 5, &o));
+    TU_OK(as__octree_build(eq, &clip, 5, NULL, &o));
     as_tile tiles[64], before[64];
     uint64_t occ[64];
     as__tiles_fit(&fr, &clip, tx, ty, tiles);
@@ -365,7 +365,7 @@ static void test_no_clip_no_bound(void **state)
     as_equation *eq = tu_parse("x^2 + y^2 + z^2 - 1");
     as_clip clip = {AS_CLIP_NONE, {0}, 0, {0}, {0}};
     as_octree o;
-    TU_OK(as__octree_build(eq, &clip, 4, &o));
+    TU_OK(as__octree_build(eq, &clip, 4, NULL, &o));
     assert_false(o.valid);
     as__octree_free(&o);
     as_equation_destroy(eq);

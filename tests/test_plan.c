@@ -396,8 +396,8 @@ static void test_retrace_matches_reference(void **state)
     for (int i = 0; i < W * H; i++)
         pix[i] = (uint32_t)(i % W) | (uint32_t)(i / W) << 16;
     size_t balled;
-    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, W * H, pix,
-                             patch, &balled));
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, W * H,
+                             pix, patch, &balled));
     TU_OK(as_reference_render(&s, W, H, NULL, ref, NULL, NULL));
     int hits = 0, hitmiss = 0, far = 0;
     for (int i = 0; i < W * H; i++) {

@@ -143,6 +143,9 @@ int cli_scene_option(int c, char **argv, const char *usage,
             return r;
         o->method = (as_root_method)v;
         return 0;
+    case CLI_OPT_THREADS:
+        return cli_parse_int("--threads", optarg, 0, AS_MAX_THREADS,
+                             &o->threads);
     case 'h': fputs(usage, stdout); exit(0);
     case 'V': printf("%s %s\n", cli_program, AS_VERSION); exit(0);
     case ':':

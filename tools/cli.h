@@ -28,6 +28,7 @@ typedef struct cli_scene_opts {
     int width, height;            /* 0: the file's, else 512x512         */
     as_precision precision;
     as_root_method method;
+    int threads;                  /* CPU threads; 0: one per CPU        */
     int nparams;
     as_param params[AS_MAX_PARAMS];
 } cli_scene_opts;
@@ -36,13 +37,15 @@ typedef struct cli_scene_opts {
  * that reports a missing argument as ':'), and long ones to put first in a
  * program's table; a program numbers its own from CLI_OPT_FREE. */
 #define CLI_SHORTOPTS ":e:p:s:hV"
-enum { CLI_OPT_PRECISION = 256, CLI_OPT_ROOT_FINDER, CLI_OPT_FREE };
+enum { CLI_OPT_PRECISION = 256, CLI_OPT_ROOT_FINDER, CLI_OPT_THREADS,
+       CLI_OPT_FREE };
 #define CLI_LONGOPTS                                                         \
     {"equation", required_argument, 0, 'e'},                                 \
     {"param", required_argument, 0, 'p'},                                    \
     {"size", required_argument, 0, 's'},                                     \
     {"precision", required_argument, 0, CLI_OPT_PRECISION},                  \
     {"root-finder", required_argument, 0, CLI_OPT_ROOT_FINDER},              \
+    {"threads", required_argument, 0, CLI_OPT_THREADS},                      \
     {"help", no_argument, 0, 'h'}, {"version", no_argument, 0, 'V'}
 
 /* Take getopt_long's result `c` if it is a shared option or an error

@@ -35,6 +35,10 @@ static const char usage[] =
     "                          cannot be sure of traced again in double),\n"
     "                          float or double\n"
     "      --root-finder M     knot (Moerken-Reimers) or bezier (default)\n"
+    "      --threads N         CPU threads for the frame's set-up, the\n"
+    "                          double re-trace and --backend exact: 0\n"
+    "                          (default) one per CPU, 1 to 64; the picture\n"
+    "                          is the same for any N\n"
     "      --tiles K           K x K screen tiles (default: by degree)\n"
     "      --slabs S           depth slabs per tile (default: by degree)\n"
     "      --no-aa             no silhouette antialiasing\n"
@@ -302,8 +306,10 @@ static int render_exact(const options *o, const as_scene *s, image *img)
     int rc = 0;
     if (!normal || !w || !img->status)
         rc = cli_fail(EXIT_RENDER, "out of memory");
-    else if ((rs = as_exact_render(s, img->w, img->h, NULL, w, NULL, normal,
-                                   img->status, &st)) != AS_OK ||
+    else if ((rs = as_exact_render(s, img->w, img->h,
+                                   &(as_exact_desc){.threads = o->sc.threads},
+                                   w, NULL, normal, img->status, &st)) !=
+                 AS_OK ||
              (rs = as_frustum_fit(&s->camera, &s->clip, img->w, img->h,
                                   &img->fr)) != AS_OK)
         /* an equation the exact expansion refuses is the input's fault */
@@ -379,6 +385,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                          .tiles = o->tiles, .slabs = o->slabs,
                          .no_antialias = o->no_aa,
                          .precondition = (as_precondition)o->precond,
+                         .threads = o->sc.threads,
                          .singularities = o->mark_singular ? AS_SING_MARK
                                           : o->singular_map ? AS_SING_DETECT
                                                             : AS_SING_OFF};

@@ -29,6 +29,9 @@ static const char usage[] =
     "                          cannot be sure of traced again in double),\n"
     "                          float or double\n"
     "      --root-finder M     knot (Moerken-Reimers) or bezier (default)\n"
+    "      --threads N         CPU threads for each frame's set-up and the\n"
+    "                          double re-trace: 0 (default) one per CPU,\n"
+    "                          1 to 64\n"
     "      --script FILE       run the steps of FILE (docs/FORMAT.md)\n"
     "      --kiosk             fullscreen exhibition mode: P saves nothing,\n"
     "                          [ and ] step through the gallery, only\n"
@@ -791,7 +794,8 @@ int main(int argc, char **argv)
     if (rc || (rc = cli_check_writable("--screenshot", o.screenshot)))
         return rc;
     viewer v = {.o = &o, .scale = 0.5, .slider = 0,
-                .opts = {.precision = o.sc.precision, .method = o.sc.method}};
+                .opts = {.precision = o.sc.precision, .method = o.sc.method,
+                         .threads = o.sc.threads}};
     script *sc = NULL;
     if (o.script && (rc = script_load(o.script, &sc)))
         return rc;
