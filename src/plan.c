@@ -6,7 +6,9 @@
  * each slab's view frustum form from f in double (src/slab.c), halves
  * slabs where float would be in doubt, converts to float unless double
  * is asked for, and (for AS_COEFFS_COLUMNS_CPU) computes the column
- * tables. Nothing here needs a
+ * tables. The octree's levels, the tiles' slabs and their layout run on
+ * a thread pool when the options give one (src/pool.c), with the same
+ * result for any thread count. Nothing here needs a
  * GL context, so it is unit-tested (tests/test_plan.c) and fuzzed alone.
  * docs/DESIGN.md gives the measurements behind each choice.
  */
@@ -339,15 +341,68 @@ static void slot_magnitudes(int d, const double *g, int live, float *m)
     }
 }
 
+/* Slot `slot` from a tile's live slab src (NULL: an empty one, its w
+ * range past the frustum: no ray enters it), in the plan's precision. */
+static void fill_slot(as_plan *p, const as_tile *t, int slot, size_t per,
+                      const double *src, double wa, double wb)
+{
+    size_t nn = (size_t)(p->deg + 1) * (p->deg + 1);
+    float *sl = p->slots + AS_PLAN_SLOT_FLOATS * slot;
+    char *dst = (char *)p->g + (size_t)slot * per * p->real;
+    set4(sl, t->pa, t->pb, t->qa, t->qb);
+    slot_magnitudes(p->deg, src, src != NULL, p->gmag + (size_t)slot * nn);
+    if (!src) {
+        memset(dst, 0, per * p->real);
+        set4(sl + 4, AS_SLAB_EMPTY_W0, AS_SLAB_EMPTY_W0 + 1, t->p0, t->q0);
+        return;
+    }
+    if (p->real == sizeof(double))
+        memcpy(dst, src, per * sizeof *src);
+    else
+        for (size_t i = 0; i < per; i++)
+            ((float *)dst)[i] = (float)src[i];
+    set4(sl + 4, wa, wb, t->p0, t->q0);
+}
+
+/* Tiles begin..end-1 of the layout: each active tile's slots from its
+ * worker's staging buffer. */
+static void layout_body(void *arg, int w, size_t begin, size_t end)
+{
+    as_plan *p = arg;
+    (void)w;
+    int n = p->deg + 1;
+    size_t ntiles = (size_t)p->tx * p->ty,
+           per = (size_t)n * n * as__plan_row_len(p->deg);
+    const double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
+                 *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
+    for (size_t i = begin; i < end; i++) {
+        const as__plan_tile *to = &p->tout[i];
+        if (p->tile_slot[i] < 0)
+            continue;
+        /* (no stage where no slab of the worker's tiles is live) */
+        const double *stage = p->scr[to->worker].stage;
+        const double *src = stage ? stage + to->first * per : NULL;
+        for (int k = 0; k < p->slabs; k++) {
+            size_t o = i * AS_PLAN_MAX_SLABS + k;
+            int live = k < to->count && lv[o];
+            fill_slot(p, &p->tiles[i], p->tile_slot[i] + k, per,
+                      live ? src : NULL, wa[o], wb[o]);
+            src += live ? per : 0;
+        }
+    }
+}
+
 /* The slots: smax per active tile, its slabs from its worker's staging
- * buffer in order, the rest marked empty; tile_slot gets each tile's
- * first slot. */
-static as_status lay_out_slots(as_plan *p, int smax, size_t per)
+ * buffer in order, the rest marked empty, in the plan's precision;
+ * tile_slot gets each tile's first slot. Tiles fill their own slots, on
+ * the pool. */
+static as_status lay_out_slots(as_plan *p, int smax, size_t per,
+                               as__pool *pool)
 {
     size_t ntiles = (size_t)p->tx * p->ty, nact = 0;
     for (size_t i = 0; i < ntiles; i++)
         nact += p->tout[i].count > 0;
-    size_t bytes = AS_MAX(nact, 1) * smax * per * sizeof(double);
+    size_t bytes = AS_MAX(nact, 1) * smax * per * p->real;
     size_t nn = (size_t)(p->deg + 1) * (p->deg + 1);
     if (!as__grow(&p->g, &p->g_cap, bytes) ||
         !as__grow((void **)&p->gmag, &p->gmag_cap,
@@ -359,39 +414,22 @@ static as_status lay_out_slots(as_plan *p, int smax, size_t per)
                         nact * smax);
     p->slabs = smax;
     p->nslots = 0;
-    const double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
-                 *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
+    const double *lv = p->slabw + 2 * ntiles * AS_PLAN_MAX_SLABS;
     for (size_t i = 0; i < ntiles; i++) {
-        const as_tile *t = &p->tiles[i];
-        const as__plan_tile *to = &p->tout[i];
-        int c = to->count;
+        int c = p->tout[i].count;
         p->tile_slot[i] = c > 0 ? p->nslots : -1;
         if (c == 0) {
             p->tiles[i].active = 0;
             continue;
         }
-        const double *src = p->scr[to->worker].stage + to->first * per;
-        for (int k = 0; k < smax; k++) {
-            int slot = p->nslots++, live = k < c && lv[i * AS_PLAN_MAX_SLABS + k];
-            double *dst = (double *)p->g + (size_t)slot * per;
-            float *sl = p->slots + AS_PLAN_SLOT_FLOATS * slot;
-            set4(sl, t->pa, t->pb, t->qa, t->qb);
-            slot_magnitudes(p->deg, live ? src : NULL, live,
-                            p->gmag + (size_t)slot * nn);
-            if (live) {
-                memcpy(dst, src, per * sizeof *dst);
-                src += per;
-                set4(sl + 4, wa[i * AS_PLAN_MAX_SLABS + k],
-                     wb[i * AS_PLAN_MAX_SLABS + k], t->p0, t->q0);
-            } else { /* a w range past the frustum: no ray enters it */
-                memset(dst, 0, per * sizeof *dst);
-                set4(sl + 4, AS_SLAB_EMPTY_W0, AS_SLAB_EMPTY_W0 + 1, t->p0,
-                     t->q0);
-            }
-            p->stats.slabs_empty += !live;
-        }
+        p->nslots += smax;
+        p->stats.slabs_empty += smax;
+        for (int k = 0; k < c; k++)
+            p->stats.slabs_empty -= lv[i * AS_PLAN_MAX_SLABS + k] != 0;
     }
-    p->g_bytes = (size_t)p->nslots * per * sizeof(double);
+    as__pool_run(pool, &(as__pool_loop){.n = ntiles, .chunk = 1,
+                                        .body = layout_body, .arg = p});
+    p->g_bytes = (size_t)p->nslots * per * p->real;
     return AS_OK;
 }
 
@@ -472,11 +510,11 @@ static void tiles_body(void *arg, int w, size_t begin, size_t end)
 #define PLAN_PARALLEL_WORK 2e5
 
 /* Every active tile's slabs, fitted to the octree's cells, each with its
- * own VFF interpolated from f, in double (p->g), with the same number of
+ * own VFF interpolated from f in double, with the same number of
  * slots per tile (the most any tile needed; the rest marked empty).
  * Tiles are independent, so they go to the pool's workers; the layout
- * takes them in tile order, whichever worker made them. to_float
- * converts them once the precision is chosen. */
+ * takes them in tile order, whichever worker made them, and converts
+ * them to the plan's precision. */
 static as_status compute_tiles(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, as__pool *pool)
 {
@@ -517,19 +555,7 @@ static as_status compute_tiles(as_plan *p, const as_equation *eq,
         p->stats.slabs_split += p->tout[i].split;
         p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, p->tout[i].gmax);
     }
-    return lay_out_slots(p, smax, per);
-}
-
-/* The coefficients in float, in place (each float lands at or before the
- * double it comes from). */
-static void to_float(void *buf, size_t *bytes)
-{
-    size_t n = *bytes / sizeof(double);
-    const double *d = buf;
-    float *f = buf;
-    for (size_t i = 0; i < n; i++)
-        f[i] = (float)d[i];
-    *bytes = n * sizeof(float);
+    return lay_out_slots(p, smax, per, pool);
 }
 
 /* The precision for this frame: double where asked, else float; with
@@ -625,15 +651,13 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
     if (st != AS_OK)
         return st;
     as__tiles_fit(&frc, &clip, p->tx, p->ty, p->tiles);
+    p->precision = choose_precision(&o);
+    p->stats.precision = p->precision;
+    p->real = p->precision == AS_PRECISION_DOUBLE ? 8 : 4;
     if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.pool)) !=
             AS_OK ||
         (st = compute_tiles(p, eq, &frc, o.pool)) != AS_OK)
         return st;
-    p->precision = choose_precision(&o);
-    p->stats.precision = p->precision;
-    if (p->precision != AS_PRECISION_DOUBLE)
-        to_float(p->g, &p->g_bytes);
-    p->real = p->precision == AS_PRECISION_DOUBLE ? 8 : 4;
     p->h_bytes = (size_t)AS_MAX(p->nslots, 1) * p->tw * (p->deg + 1) *
                  as__plan_row_len(p->deg) * p->real;
     if (o.coeffs == AS_COEFFS_COLUMNS_CPU && (st = cpu_columns(p)) != AS_OK)

@@ -52,6 +52,7 @@ static const char *const coeff_names[] = {"gpu", "cpu", "full"};
 typedef struct bench_opts {
     as_renderer_desc desc;
     int frames, quick, variants, profile, tiles, slabs, roots_only;
+    int threads; /* CPU threads of a frame (0: one per CPU) */
     int singular; /* each case again with --singularities mark */
     const char *only;
 } bench_opts;
@@ -109,7 +110,7 @@ static int run_case(as_renderer *r, const bench_case *bc,
     as_render_opts o = {.precision = bc->precision, .method = bc->method,
                         .coeffs = bc->coeffs, .no_antialias = bc->no_aa,
                         .profile = b->profile, .slabs = b->slabs,
-                        .tiles = b->tiles};
+                        .tiles = b->tiles, .threads = b->threads};
     bench_row rows[2] = {{0}};
     double *mem = calloc((size_t)frames * 4 * modes, sizeof *mem);
     int rc = mem ? 0 : cli_fail(EXIT_RENDER, "out of memory");
@@ -182,6 +183,8 @@ static const char usage[] =
     "                       column +m, the next row), frames interleaved\n"
     "      --tiles K        K x K tiles instead of the default by degree\n"
     "      --slabs S        S depth slabs instead of the default by degree\n"
+    "      --threads N      CPU threads of a frame's set-up and re-trace\n"
+    "                       (default 0: one per CPU)\n"
     "      --glsl-dir DIR   load shaders from DIR\n"
     "  -h, --help           this text\n";
 
@@ -217,7 +220,7 @@ static const bench_case variant_cases[] = {
 
 static int parse_args(int argc, char **argv, bench_opts *b)
 {
-    enum { O_TILES = 256, O_SLABS, O_GLSL };
+    enum { O_TILES = 256, O_SLABS, O_GLSL, O_THREADS };
     static const struct option longopts[] = {
         {"backend", required_argument, 0, 'b'},
         {"frames", required_argument, 0, 'n'},
@@ -229,6 +232,7 @@ static int parse_args(int argc, char **argv, bench_opts *b)
         {"singularities", no_argument, 0, 's'},
         {"tiles", required_argument, 0, O_TILES},
         {"slabs", required_argument, 0, O_SLABS},
+        {"threads", required_argument, 0, O_THREADS},
         {"glsl-dir", required_argument, 0, O_GLSL},
         {"help", no_argument, 0, 'h'},
         {0, 0, 0, 0}};
@@ -255,6 +259,10 @@ static int parse_args(int argc, char **argv, bench_opts *b)
         case O_TILES: r = cli_parse_int("--tiles", optarg, 1, 64, &b->tiles);
             break;
         case O_SLABS: r = cli_parse_int("--slabs", optarg, 1, 16, &b->slabs);
+            break;
+        case O_THREADS:
+            r = cli_parse_int("--threads", optarg, 0, AS_MAX_THREADS,
+                              &b->threads);
             break;
         case O_GLSL: b->desc.glsl_dir = optarg; break;
         case 'h': fputs(usage, stdout); exit(0);
@@ -293,7 +301,8 @@ static int root_case(as_renderer *r, const char *file, as_root_method m,
         turn(&base, 0.5 * (f + 2), &s.camera);
         for (int k = 0; k < 2 && !rc; k++) {
             as_render_opts o = {.method = m, .slabs = b->slabs,
-                                .tiles = b->tiles, .profile = f == frames,
+                                .tiles = b->tiles, .threads = b->threads,
+                                .profile = f == frames,
                                 .precondition = k ? AS_PRECOND_ON
                                                   : AS_PRECOND_OFF};
             as_render_stats st;
