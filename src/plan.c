@@ -387,7 +387,8 @@ static void layout_body(void *arg, int w, size_t begin, size_t end)
             int live = k < to->count && lv[o];
             fill_slot(p, &p->tiles[i], p->tile_slot[i] + k, per,
                       live ? src : NULL, wa[o], wb[o]);
-            src += live ? per : 0;
+            if (live)
+                src += per;
         }
     }
 }

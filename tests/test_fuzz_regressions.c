@@ -5,6 +5,8 @@
  * (make test SANITIZE=1); the other checks hold in every build. */
 #include "util.h"
 
+#include "internal.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -146,6 +148,38 @@ static void test_param_message(void **state)
     as_scene_free(&s);
 }
 
+/* A frame plan in which no slab of a tile was live left its worker no
+ * staging buffer, and the layout still offset that NULL pointer by zero
+ * (clang's UBSan reports it): every slot is empty, with zero
+ * coefficients, on one thread and on a pool. */
+static void test_plan_no_stage(void **state)
+{
+    (void)state;
+    as_scene s;
+    as_scene_init(&s);
+    TU_OK(as_scene_load_text(&s, "clip: none\neye: 0 -5 0\nx*y*z - 11\n",
+                             "f.surf"));
+    TU_OK(as_scene_compile(&s));
+    as_frustum fr;
+    TU_OK(as_frustum_fit(&s.camera, &s.clip, 8, 6, &fr));
+    as__pool *pool = as__pool_create(3);
+    for (int k = 0; k < 2; k++) {
+        as_plan p;
+        as__plan_init(&p);
+        as_plan_opts o = {.pool = k ? pool : NULL};
+        TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &o));
+        assert_true(p.nslots > 0);
+        for (int i = 0; i < p.nslots; i++)
+            assert_true(p.slots[AS_PLAN_SLOT_FLOATS * i + 4] >=
+                        AS_SLAB_EMPTY_W0);
+        for (size_t b = 0; b < p.g_bytes; b++)
+            assert_int_equal(((const unsigned char *)p.g)[b], 0);
+        as__plan_free(&p);
+    }
+    as__pool_destroy(pool);
+    as_scene_free(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -155,6 +189,7 @@ int main(void)
         cmocka_unit_test(test_deep_calls),
         cmocka_unit_test(test_expansion_budget),
         cmocka_unit_test(test_param_message),
+        cmocka_unit_test(test_plan_no_stage),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
