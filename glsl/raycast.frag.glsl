@@ -64,15 +64,15 @@ struct Ray {
 #endif
 };
 
-// The ray polynomials of pixel pix in one slab and its clip interval
-// [ta, tb] in the slab's t; false if the ray does not enter the slab.
-bool slab_ray(ivec2 pix, int slot, out Ray r, out REAL ta, out REAL tb)
+// The ray polynomials of pixel pix in one slab and its part [ta, tb] of
+// the pixel's clip interval [a, b] (in w), in the slab's t; false if the
+// ray does not enter the slab.
+bool slab_ray(ivec2 pix, int slot, float a, float b, out Ray r, out REAL ta,
+              out REAL tb)
 {
     Slot s = slots[slot];
     vec2 pq = vec2(pix);
-    vec3 n, f;
-    frustum_ray(pq, n, f);
-    if (!tile_interval(n, f, s, ta, tb))
+    if (!slab_interval(a, b, s.info, ta, tb))
         return false;
     REAL v = REAL((pq.y - s.ext.z) / (s.ext.w - s.ext.z));
     REAL dbv[N];
@@ -167,7 +167,9 @@ int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
             }
             if (k >= grid.w)
                 break;
-            found = slab_ray(pix, first + k, r, ta, tb) && slab_searched(r.c);
+            found = clipped &&
+                    slab_ray(pix, first + k, a, b, r, ta, tb) &&
+                    slab_searched(r.c);
             if (found)
                 break;
             k++;

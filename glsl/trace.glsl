@@ -58,18 +58,6 @@ bool slab_interval(float a, float b, vec4 info, out REAL ta, out REAL tb)
     return tb > ta;
 }
 
-// Where the ray n->f (in tile coordinates) enters and leaves the clip
-// region.
-bool tile_interval(vec3 n, vec3 f, Slot s, out REAL ta, out REAL tb)
-{
-    float a, b;
-    ta = 0.0;
-    tb = 0.0;
-    if (!clip_interval(n, f, a, b))
-        return false;
-    return slab_interval(a, b, s.info, ta, tb);
-}
-
 // A bound on the rounding of a ray's control polygon relative to the
 // size of the coefficients it combines: the ray's are convex combinations
 // of the slab's, formed and restricted in sums of convex weights, so a
