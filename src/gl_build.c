@@ -73,6 +73,8 @@ static void run_job(const as_builder *b, as_build_job *j, int worker)
                                      j->defines, j->kernels, j->vert,
                                      j->frag, j->comp, b->strict, j->out,
                                      &j->from_cache);
+    if (j->status == AS_OK && j->warm)
+        as__gl_warm(b->gl, *j->out, j->warm);
     if (worker) {
         b->gl->Finish();
         GLenum e = b->gl->GetError();

@@ -210,6 +210,25 @@ size_t as__gl_program_weight(const char *kernels, const char *const *vert,
                              const char *const *frag,
                              const char *const *comp);
 
+/* ---- a program's first use on the thread that built it (gl_warm.c) ---- */
+
+/* What a warm-up needs of the pass that will use the program: the image
+ * size (only whether each side is a power of two counts), whether the
+ * tables are read through buffer textures (float), and whether the pass
+ * draws (the ray pass) or dispatches. */
+typedef struct as_warm {
+    int width, height, tables, draw;
+} as_warm;
+
+/* Draw or dispatch prog once, running nothing, with the state its pass
+ * in renderer.c uses as far as llvmpipe keys its machine code on it, so
+ * that the code lands in Mesa's disk shader cache (docs/DESIGN.md, "Cold
+ * compiles"); every object and binding it makes is undone. */
+void as__gl_warm(const as_gl *gl, GLuint prog, const as_warm *w);
+/* The bytes to allocate for a table of n bytes read through a buffer
+ * texture: a size llvmpipe keys the same way whatever n is. */
+size_t as__gl_table_bytes(size_t n);
+
 /* ---- programs built on worker threads (gl_build.c) ---- */
 
 /* One program to build: the arguments of as__gl_program_build, where the
@@ -217,6 +236,7 @@ size_t as__gl_program_weight(const char *kernels, const char *const *vert,
 typedef struct as_build_job {
     const char *defines, *kernels;
     const char *const *vert, *const *frag, *const *comp;
+    const as_warm *warm; /* non-NULL: warm the built program up (gl_warm.c) */
     GLuint *out;      /* written by whichever thread builds it */
     size_t weight;    /* as__gl_program_weight: the heaviest start first */
     as_status status;

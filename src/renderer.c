@@ -67,6 +67,7 @@ struct as_renderer {
     int debug_failed;
     as_pcache pcache;
     as_builder *builder;    /* programs built on worker threads          */
+    int warmup;             /* programs used once where they are built   */
 };
 
 static double now_ms(void)
@@ -199,6 +200,21 @@ static as_status setup_gl(as_renderer *r)
     return check_gl(r, "set-up");
 }
 
+/* Whether programs are warmed up where they are built (gl_warm.c):
+ * $ALGSURF_WARMUP 0 or 1, else on llvmpipe while Mesa's disk shader cache
+ * is on, which is when Mesa offers program binaries (docs/FORMAT.md):
+ * without it a worker's warm-up compiles code no other context uses. */
+static int want_warmup(const as_gl *gl)
+{
+    const char *env = getenv("ALGSURF_WARMUP");
+    if (env && (strcmp(env, "0") == 0 || strcmp(env, "1") == 0))
+        return env[0] == '1';
+    const char *ren = (const char *)gl->GetString(GL_RENDERER);
+    GLint formats = 0;
+    gl->GetIntegerv(GL_NUM_PROGRAM_BINARY_FORMATS, &formats);
+    return ren && strncmp(ren, "llvmpipe", 8) == 0 && formats > 0;
+}
+
 as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
 {
     as_renderer_desc d = desc ? *desc : (as_renderer_desc){0};
@@ -238,6 +254,7 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
         return st;
     }
     as__pcache_init(&r->pcache, &r->gl, d.cache_dir, d.no_cache);
+    r->warmup = want_warmup(&r->gl);
     if ((st = as__builder_create(r->ctx, &r->gl, &r->pcache, r->glsl_dir,
                                  r->debug, &r->builder)) != AS_OK) {
         as_renderer_destroy(r);
@@ -394,6 +411,7 @@ typedef struct program_build {
     char *kern;                    /* the degree's kernels (generated)  */
     char defs[NPROGS][1600];       /* each job's defines                */
     as_build_job jobs[NPROGS];
+    as_warm warm[2];               /* the passes' state: dispatch, draw */
     int njobs, loaded;             /* queued; taken from the cache here */
     double t_ms;                   /* this thread's time on programs    */
 } program_build;
@@ -435,6 +453,9 @@ static as_status programs_start(as_renderer *r, const program_set *key,
     b->kern = NULL;
     b->njobs = b->loaded = 0;
     program_set *p = b->set = find_set(r, key);
+    for (int d = 0; d < 2; d++)
+        b->warm[d] = (as_warm){r->fr.width, r->fr.height,
+                               p->precision != AS_PRECISION_DOUBLE, d};
     char defs[1536];
     set_defines(p, defs, sizeof defs);
     for (int i = 0; i < NPROGS; i++) {
@@ -456,6 +477,7 @@ static as_status programs_start(as_renderer *r, const program_set *key,
             .defines = b->defs[i], .kernels = b->kern,
             .vert = build[i].vert, .frag = build[i].frag,
             .comp = build[i].comp, .out = slot,
+            .warm = r->warmup ? &b->warm[i == PROG_RAYCAST] : NULL,
             .weight = as__gl_program_weight(b->kern, build[i].vert,
                                             build[i].frag, build[i].comp)};
     }
@@ -691,14 +713,29 @@ static void scratch(as_renderer *r, int b, size_t size)
 
 /* New contents for a buffer the CPU fills (never empty: GL refuses
  * binding a zero-sized buffer). */
+static void upload_alloc(as_gl *gl, GLenum target, GLuint buf,
+                         const void *data, size_t size, size_t alloc)
+{
+    gl->BindBuffer(target, buf);
+    gl->BufferData(target, (GLsizeiptr)alloc, NULL, GL_STREAM_DRAW);
+    if (size > 0)
+        gl->BufferSubData(target, 0, (GLsizeiptr)size, data);
+}
+
 static void upload(as_gl *gl, GLenum target, GLuint buf, const void *data,
                    size_t size)
 {
-    gl->BindBuffer(target, buf);
-    gl->BufferData(target, (GLsizeiptr)AS_MAX(size, 16), NULL,
-                   GL_STREAM_DRAW);
-    if (size > 0)
-        gl->BufferSubData(target, 0, (GLsizeiptr)size, data);
+    upload_alloc(gl, target, buf, data, size, AS_MAX(size, 16));
+}
+
+/* A table the later passes read through a buffer texture (G, H, HU): its
+ * storage sized so that llvmpipe compiles the same variants whatever the
+ * plan's sizes, the ones the warm-up made (as__gl_table_bytes). */
+static void upload_table(as_gl *gl, GLuint buf, const void *data,
+                         size_t size)
+{
+    upload_alloc(gl, GL_SHADER_STORAGE_BUFFER, buf, data, size,
+                 as__gl_table_bytes(size));
 }
 
 
@@ -1048,7 +1085,8 @@ static as_status attach_tables(as_renderer *r, const as_plan *pl)
     size_t hsize = pl->h_bytes, gsize = pl->g_bytes;
     if (hsize == 0 || pl->precision == AS_PRECISION_DOUBLE)
         return AS_OK; /* double reads the buffers themselves */
-    if (AS_MAX(hsize, gsize) / 16 > (size_t)r->max_texels)
+    if (as__gl_table_bytes(AS_MAX(hsize, gsize)) / 16 >
+        (size_t)r->max_texels)
         return as__fail(AS_ERR_LIMIT, "coefficient tables of %zu MiB exceed "
                         "this GL's buffer texture limit of %d texels (use "
                         "fewer tiles or slabs, or a smaller image)",
@@ -1216,16 +1254,16 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
            sizeof frame);
     upload(&r->gl, ssbo, r->buf[AS_BIND_SLOTS], pl->slots,
            (size_t)pl->nslots * AS_PLAN_SLOT_FLOATS * sizeof(float));
-    upload(&r->gl, ssbo, r->buf[AS_BIND_G], pl->g, pl->g_bytes);
+    upload_table(&r->gl, r->buf[AS_BIND_G], pl->g, pl->g_bytes);
     upload(&r->gl, ssbo, r->buf[AS_BIND_GMAG], pl->gmag,
            (size_t)pl->nslots * (pl->deg + 1) * (pl->deg + 1) * sizeof(float));
     if (o->coeffs == AS_COEFFS_COLUMNS_CPU) {
-        upload(&r->gl, ssbo, r->buf[AS_BIND_H], pl->h, hsize);
-        upload(&r->gl, ssbo, r->buf[AS_BIND_HU], (char *)pl->h + hsize, hsize);
+        upload_table(&r->gl, r->buf[AS_BIND_H], pl->h, hsize);
+        upload_table(&r->gl, r->buf[AS_BIND_HU], (char *)pl->h + hsize, hsize);
         r->scratch_size[AS_BIND_H] = r->scratch_size[AS_BIND_HU] = 0;
     } else {
-        scratch(r, AS_BIND_H, hsize);
-        scratch(r, AS_BIND_HU, hsize);
+        scratch(r, AS_BIND_H, as__gl_table_bytes(hsize));
+        scratch(r, AS_BIND_HU, as__gl_table_bytes(hsize));
     }
     if ((st = attach_tables(r, pl)) != AS_OK)
         return st;

@@ -309,6 +309,54 @@ static void test_concurrent_equals_serial(void **state)
     assert_memory_equal(serial, f->want, NPIX);
 }
 
+/* A renderer with the warm-up (gl_warm.c) $ALGSURF_WARMUP `warm` and
+ * `threads` workers, the cache off: a frame without antialiasing, then
+ * one with it, which builds (and warms up) the antialiasing programs
+ * between frames; their pictures, and the jobs its workers ran. */
+static void render_warm(fixture *f, const char *warm, const char *threads,
+                        uint8_t *plain_rgba, uint8_t *aa_rgba, int *workers)
+{
+    setenv("ALGSURF_WARMUP", warm, 1);
+    setenv("ALGSURF_BUILD_THREADS", threads, 1);
+    as_renderer *r = open_renderer(f->dir, 1);
+    unsetenv("ALGSURF_BUILD_THREADS");
+    unsetenv("ALGSURF_WARMUP");
+    as_render_opts plain = {.no_antialias = 1};
+    as_render_stats st;
+    TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, &plain, &st));
+    assert_int_equal(st.programs_built, NPROG - 2);
+    TU_OK(as_renderer_read(r, plain_rgba, NULL));
+    TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, NULL, &st));
+    assert_int_equal(st.programs_built, 2);
+    TU_OK(as_renderer_read(r, aa_rgba, NULL));
+    *workers = as__renderer_worker_jobs(r);
+    as_renderer_destroy(r);
+}
+
+/* Programs used once where they were built, before the renderer's first
+ * draw with them (the warm-up), draw what programs without it draw, byte
+ * for byte, built on a worker or on the renderer's thread (whose state
+ * the warm-up must leave as the frames expect; the renderer's GL debug
+ * output is on, so a GL error fails too). Forced on, so that this runs
+ * where Mesa's disk cache, and so the automatic warm-up, is off. */
+static void test_warmup_same_pictures(void **state)
+{
+    fixture *f = *state;
+    if (!tu_gl_available())
+        skip();
+    uint8_t want_plain[NPIX], want_aa[NPIX], plain[NPIX], aa[NPIX];
+    int workers;
+    render_warm(f, "0", "0", want_plain, want_aa, &workers);
+    assert_memory_equal(want_aa, f->want, NPIX);
+    static const char *const threads[2] = {"0", "1"};
+    for (int i = 0; i < 2; i++) {
+        render_warm(f, "1", threads[i], plain, aa, &workers);
+        assert_int_equal(workers > 0, i);
+        assert_memory_equal(plain, want_plain, NPIX);
+        assert_memory_equal(aa, want_aa, NPIX);
+    }
+}
+
 /* glsl/ copied into dir, with a line that cannot compile appended to
  * common.glsl, which every program includes. */
 static void broken_shaders(const char *dir)
@@ -390,6 +438,7 @@ int main(void)
         cmocka_unit_test(test_damaged_entries_rebuilt),
         cmocka_unit_test(test_refused_binary_rebuilt),
         cmocka_unit_test(test_concurrent_equals_serial),
+        cmocka_unit_test(test_warmup_same_pictures),
         cmocka_unit_test(test_worker_compile_error),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, setup, teardown));
