@@ -1,7 +1,8 @@
 #!/bin/sh
 # make bench: the frame-time table (algsurf-bench), a sweep over degree
-# and one over pixel count (bench-sweep, one process per row), written to
-# bench/out/ as CSV and Markdown, and plotted with gnuplot.
+# and one over pixel count (bench-sweep, one process per row), cold first
+# frames (tools/bench_cold.sh), written to bench/out/ as CSV and Markdown,
+# and plotted with gnuplot.
 #
 #   sh tools/bench.sh [BUILD_DIR]        QUICK=1: fewer rows (a smoke run)
 set -eu
@@ -45,6 +46,10 @@ for f in surfaces/barth6.surf surfaces/chmutov16.surf; do
     done
 done
 md "$out/pixels.csv" > "$out/pixels.md"
+
+echo "== cold first frames, whole process: caches empty, and off"
+sh tools/bench_cold.sh "$build" > "$out/cold.csv"
+md "$out/cold.csv" | tee "$out/cold.md"
 
 if command -v gnuplot > /dev/null; then
     gnuplot -e "out='$out'" tools/bench_plots.gp

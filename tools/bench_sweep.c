@@ -3,6 +3,8 @@
  *   bench-sweep degree D SIZE [FRAMES]   T_D(x) + T_D(y) + T_D(z) + 1 = 0
  *   bench-sweep file PATH SIZE [FRAMES]  a surface file
  *   bench-sweep --header                 the CSV header
+ *   bench-sweep surface D                the surface file of degree D
+ *                                        (for whole-process runs)
  *
  * One process per row, so that its peak RSS is the row's own. The frame
  * times are medians over FRAMES (3) frames with silhouette antialiasing
@@ -46,17 +48,24 @@ static char *chebyshev_text(int d)
     return t;
 }
 
+/* The surface text of degree `arg`; NULL, with a message, for none. */
+static char *degree_text(const char *arg)
+{
+    int d = atoi(arg);
+    char *text = d >= 1 && d <= AS_MAX_DEGREE ? chebyshev_text(d) : NULL;
+    if (!text)
+        fprintf(stderr, "bench-sweep: degree 1..%d\n", AS_MAX_DEGREE);
+    return text;
+}
+
 static int load(const char *kind, const char *arg, as_scene *s)
 {
     as_scene_init(s);
     as_status st;
     if (strcmp(kind, "degree") == 0) {
-        int d = atoi(arg);
-        char *text = d >= 1 && d <= AS_MAX_DEGREE ? chebyshev_text(d) : NULL;
-        if (!text) {
-            fprintf(stderr, "bench-sweep: degree 1..%d\n", AS_MAX_DEGREE);
+        char *text = degree_text(arg);
+        if (!text)
             return -1;
-        }
         st = as_scene_load_text(s, text, "<chebyshev>");
         free(text);
     } else {
@@ -117,9 +126,17 @@ int main(int argc, char **argv)
         header();
         return 0;
     }
+    if (argc == 3 && strcmp(argv[1], "surface") == 0) {
+        char *text = degree_text(argv[2]);
+        if (!text)
+            return 1;
+        fputs(text, stdout);
+        free(text);
+        return 0;
+    }
     if (argc < 4 || argc > 5) {
         fprintf(stderr, "usage: bench-sweep degree D|file PATH SIZE "
-                        "[FRAMES] | --header\n");
+                        "[FRAMES] | surface D | --header\n");
         return 1;
     }
     int size = atoi(argv[3]), frames = argc == 5 ? atoi(argv[4]) : 3;
