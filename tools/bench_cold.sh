@@ -35,8 +35,8 @@ one() {
     # shellcheck disable=SC2086 # $off: words on purpose
     XDG_CACHE_HOME="$tmp/xdg" /usr/bin/time -f "%e %U %S" -o "$tmp/time" \
         env $off "$b/algsurf-render" "$surf" --size "${size}x$size" "$@" \
-        -o "$tmp/out.png" > /dev/null ||
-        { echo "bench_cold: $b/algsurf-render $surf failed" >&2; exit 1; }
+        -o "$tmp/out.png" > /dev/null 2> "$tmp/err" ||
+        { cat "$tmp/err" >&2; echo "bench_cold: $b/algsurf-render $surf failed" >&2; exit 1; }
     awk '{ printf "%.2f %.2f\n", $1, $2 + $3 }' "$tmp/time"
 }
 
