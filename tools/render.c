@@ -372,12 +372,28 @@ static void warn_precision(const options *o, const as_render_stats *st)
                  "drawn as misses", st->nonfinite_pixels);
 }
 
+/* llvmpipe bins a frame into 64x64 tiles, one tile per rasterizer thread
+ * at a time: a frame of one tile gains nothing from its threads, and
+ * starting them and handing them every pass cost 1-7% of a 64x64
+ * frame's whole-process CPU (docs/DESIGN.md, start-up). Such a frame is
+ * drawn on this thread (Mesa's LP_NUM_THREADS, read when the driver
+ * starts; other drivers ignore it), unless the environment sets it
+ * already. The picture is the same either way. */
+#define LP_TILE 64
+
+static void one_tile_threads(int w, int h)
+{
+    if (w <= LP_TILE && h <= LP_TILE)
+        setenv("LP_NUM_THREADS", "0", 0);
+}
+
 static int render_gpu(const options *o, const as_scene *s, image *img)
 {
     as_renderer_desc desc = {.backend = o->backend, .glsl_dir = o->glsl_dir,
                              .debug = o->debug};
     as_renderer *r;
     phase(PH_CONTEXT);
+    one_tile_threads(img->w, img->h);
     if (as_renderer_create(&desc, &r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
     phase(PH_DRAW);
