@@ -8,7 +8,9 @@
  * group, and Mesa compiles and links in several shared contexts at once,
  * so each worker owns a context sharing the renderer's objects and
  * builds whole programs in it; the renderer's thread plans the frame
- * meanwhile and then builds what no worker has taken.
+ * meanwhile and then builds what no worker has taken. A job may ask for a
+ * warm-up (gl_warm.c): the program used once where it was built, so that
+ * llvmpipe's code generation runs there too.
  *
  * Ownership: the builder owns its threads; each thread creates, uses and
  * destroys its own context. A job is touched by one thread at a time:

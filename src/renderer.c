@@ -351,7 +351,9 @@ unsigned as_renderer_color_texture(const as_renderer *r)
  * without antialiasing never compiles the antialiasing programs, and one
  * in double (or float without the double re-trace) never the patch one.
  * With cold shader caches each costs GLSL compilation now and LLVM code
- * generation at its first dispatch (docs/DESIGN.md, "Cold compiles"). */
+ * generation at its first draw or dispatch, which the warm-up moves to
+ * where the program is built (gl_warm.c; docs/DESIGN.md, "Cold
+ * compiles"). */
 enum {
     PROG_COEFFS, PROG_RAYCAST, PROG_EDGES, PROG_AA, PROG_BLEND, PROG_PATCH,
     NPROGS
