@@ -7,9 +7,13 @@
 // The first of a column's NQ invocations also sums the rows' coefficient
 // sizes, hmag[(slot*TW + col)*N + j] = sum_i B_i(u_col) m_ij, so that the
 // ray pass's rounding bound costs N loads instead of N^2 (docs/DESIGN.md).
+// With abs_tables, also HA[col][j][k] = sum_i |g_ijk| B_i(u_col), for the
+// ray pass's rounding bound per coefficient (glsl/trace.glsl, coeff_err).
 layout(local_size_x = 64) in;
 // Nonzero: only the size tables (the column tables came from the CPU).
 layout(location = 0) uniform int sizes_only;
+// Nonzero: the HA tables too (the ray pass lists uncertain pixels).
+layout(location = 1) uniform int abs_tables;
 // G through a buffer texture in float, like H in the later passes
 // (glsl/common.glsl says why).
 #if defined(REAL_IS_DOUBLE)
@@ -44,18 +48,21 @@ void main()
                 m += float(b[i]) * gmag[gbase + uint(i * N + j)];
             hmag[cbase + uint(j)] = m;
         }
-    if (sizes_only != 0)
-        return;
     for (int j = 0; j < N; j++) {
-        VEC4 h = VEC4(0.0), hu = VEC4(0.0);
+        VEC4 h = VEC4(0.0), hu = VEC4(0.0), ha = VEC4(0.0);
         uint base = slot * uint(N) * per_col + uint(j * NQ) + q;
         for (int i = 0; i < N; i++) {
             VEC4 g = G_FETCH(base + uint(i) * per_col);
             h += b[i] * g;
             hu += db[i] * g;
+            ha += b[i] * abs(g);
         }
         uint o = (cbase + uint(j)) * uint(NQ) + q;
-        H4[o] = h;
-        HU4[o] = hu;
+        if (sizes_only == 0) {
+            H4[o] = h;
+            HU4[o] = hu;
+        }
+        if (abs_tables != 0)
+            HA4[o] = ha;
     }
 }

@@ -68,6 +68,9 @@ layout(std430, binding = AS_BIND_TILESLOT) readonly buffer TileSlot { int tile_s
 #endif
 layout(std430, binding = AS_BIND_H) H_ACCESS buffer Hbuf { VEC4 H4[]; };
 layout(std430, binding = AS_BIND_HU) H_ACCESS buffer HUbuf { VEC4 HU4[]; };
+// HA4 the same with |g_ijk|: the sizes that bound the ray's rounding per
+// coefficient (glsl/trace.glsl, coeff_err).
+layout(std430, binding = AS_BIND_HA) H_ACCESS buffer HAbuf { VEC4 HA4[]; };
 // The passes after pass 1 read the tables through buffer textures over the
 // same buffers: llvmpipe (Mesa 22.3) loads a storage buffer at per-pixel
 // addresses one lane at a time, and a texel fetch as one gather, which
@@ -76,11 +79,14 @@ layout(std430, binding = AS_BIND_HU) H_ACCESS buffer HUbuf { VEC4 HU4[]; };
 #if defined(REAL_IS_DOUBLE)
 #define H_FETCH(i) H4[i]
 #define HU_FETCH(i) HU4[i]
+#define HA_FETCH(i) HA4[i]
 #else
 layout(binding = AS_UNIT_H_TEX) uniform samplerBuffer h_tex;
 layout(binding = AS_UNIT_HU_TEX) uniform samplerBuffer hu_tex;
+layout(binding = AS_UNIT_HA_TEX) uniform samplerBuffer ha_tex;
 #define H_FETCH(i) texelFetch(h_tex, i)
 #define HU_FETCH(i) texelFetch(hu_tex, i)
+#define HA_FETCH(i) texelFetch(ha_tex, i)
 #endif
 // The sizes that scale a ray's rounding bound: per slot m_ij = max_k |g_ijk|,
 // gmag[(slot*N + i)*N + j] (from the plan), and their column tables of

@@ -15,11 +15,13 @@ layout(location = 2) out float out_sing;
 #endif
 
 // Pixels whose answer may be wrong within the rounding bound of their
-// control polygons (see tile_root), listed for tracing again in double.
+// control polygons (see tile_root), listed for tracing again in double:
+// x | y << 16 with the tile's first slab in doubt in the two bits above
+// each (x, y < 2^14; see uncertain_entry).
 layout(std430, binding = AS_BIND_UNCERTAIN) buffer Uncertain {
     uint ucount;
     uint upad[3];
-    uint upixels[]; // packed x | y << 16
+    uint upixels[];
 };
 layout(location = 1) uniform bool list_uncertain;
 
@@ -142,9 +144,11 @@ REAL search_slab(ivec2 pix, int slot, Ray r, REAL ta, REAL tb, vec2 hint,
 // interval); the search, the uncertain test and the rest run once for each
 // slab that needs them (docs/DESIGN.md, "The ray pass on llvmpipe").
 int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
-                out bool uncertain, inout float sing, inout int iters)
+                out bool uncertain, out int k_unc, inout float sing,
+                inout int iters)
 {
     uncertain = false;
+    k_unc = 0;
     t = -1.0;
     vec3 n, f;
     frustum_ray(vec2(pix), n, f);
@@ -179,6 +183,8 @@ int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
         bool unc;
         REAL tk = search_slab(pix, first + k, r, ta, tb, hint, unc, sing,
                               iters);
+        if (unc && !uncertain)
+            k_unc = k;
         uncertain = uncertain || unc;
         if (tk >= 0.0) {
             t = tk;
@@ -227,6 +233,16 @@ void shade_hit(ivec2 pix, int slot, REAL t, Ray r, out vec4 color,
     color = vec4(shade(nrm, view_dir(n, f)), 1.0);
 }
 
+// The uncertain list's entry of pixel pix whose first slab in doubt is
+// the tile's k-th: the slabs in front of it are certain misses, so the
+// double re-trace starts there (src/retrace.c, retrace_one).
+uint uncertain_entry(ivec2 pix, int k)
+{
+    uint uk = uint(k);
+    return uint(pix.x) | (uk & 3u) << 14 | uint(pix.y) << 16 |
+           (uk >> 2) << 30;
+}
+
 void main()
 {
     ivec2 pix = ivec2(gl_FragCoord.xy);
@@ -244,14 +260,15 @@ void main()
     // An uncertain miss in a slab in front makes the hit behind it
     // uncertain too: it may lie on the wrong sheet.
     bool any_uncertain;
+    int k_unc;
     REAL hit_t;
     Ray hit;
     int hit_slot = trace_pixel(pix, first, hint, hit_t, hit, any_uncertain,
-                               sing, iters);
+                               k_unc, sing, iters);
     if (hit_slot >= 0)
         shade_hit(pix, hit_slot, hit_t, hit, out_color, out_depth);
     if (any_uncertain && list_uncertain)
-        upixels[atomicAdd(ucount, 1u)] = uint(pix.x) | uint(pix.y) << 16;
+        upixels[atomicAdd(ucount, 1u)] = uncertain_entry(pix, k_unc);
     if (count_iters != 0 && iters > 0)
         atomicAdd(iter_total, uint(iters));
 #if SING

@@ -77,6 +77,22 @@ REAL poly_err(int slot, int col, REAL bv[N])
     return POLY_ERR * m;
 }
 
+// The rounding bound per coefficient of the same ray polynomial (before
+// its restriction): c_k = sum_ij B_i(u) B_j(v) g_ijk is formed in sums of
+// convex weights, so its rounding is within POLY_ERR sum_ij B_i(u) B_j(v)
+// |g_ijk|, pass 1's HA table contracted with bv: the bound of poly_err
+// with each coefficient's own sizes instead of the largest over k. A
+// restriction to [ta, tb] takes convex combinations of the c_k, so the
+// same restriction of e bounds the restricted polygon's rounding (its
+// own rounding within POLY_ERR, as poly_err's). The factor covers the
+// rounding of these sums of non-negative terms.
+void coeff_err(int slot, int col, REAL bv[N], out REAL e[N])
+{
+    contract_abs_poly(column_base(slot, col), bv, e);
+    for (int k = 0; k < N; k++)
+        e[k] *= POLY_ERR * (1.0 + 4.0 * REAL(N) * EPS);
+}
+
 // The smallest |c_k| over k < kmax.
 REAL min_abs(REAL c[N], int kmax)
 {
@@ -153,13 +169,26 @@ bool sign_change_below(REAL c[N], int kmax)
     return pos && neg;
 }
 
-// How close c comes to zero on [0, hi] where it has no root, by the
-// exclusion test the root finder relies on: [0, hi] is halved until each
-// piece's polygon (restricted from c, so its rounding does not grow with
-// the depth) has one sign; the result is the smallest |coefficient| of
-// those pieces, or 0 where a piece of width 2^-UNC_DEPTH still changes
-// sign (a root, or roots closer than that) or the steps run out.
-REAL exclusion_near(REAL c[N], REAL hi)
+// The smallest |p_k| / e_k.
+REAL min_ratio(REAL p[N], REAL e[N])
+{
+    REAL m = abs(p[0]) / e[0];
+    for (int k = 1; k < N; k++)
+        m = min(m, abs(p[k]) / e[k]);
+    return m;
+}
+
+// How close c comes to zero on [0, hi] where it has no root, measured in
+// units of the bound e on its coefficients' rounding, by the exclusion
+// test the root finder relies on: [0, hi] is halved until each piece's
+// polygon (restricted from c, so its rounding does not grow with the
+// depth) has one sign; the result is the smallest |p_k| / e_k of those
+// pieces p (e restricted alike: a piece's coefficients are convex
+// combinations of c's, so their rounding is within e's as restricted; a
+// constant e, vary false, stays as it is), or 0 where a piece of width
+// 2^-UNC_DEPTH still changes sign (a root, or roots closer than that) or
+// the steps run out.
+REAL exclusion_near(REAL c[N], REAL e[N], bool vary, REAL hi)
 {
     REAL near = 3.0e38;
     int level = 0;
@@ -175,7 +204,10 @@ REAL exclusion_near(REAL c[N], REAL hi)
             idx *= 2u;
             continue;
         }
-        near = min(near, min_abs(p, N));
+        REAL ep[N] = e;
+        if (vary)
+            bern_restrict(e, REAL(idx) * w, REAL(idx + 1u) * w, ep);
+        near = min(near, min_ratio(p, ep));
         while ((idx & 1u) == 1u) {
             idx >>= 1;
             level--;
@@ -216,22 +248,25 @@ bool near_in_doubt(REAL near, int slot, int col, REAL bv[N])
 // miss, [ta, tb] (near came from the whole slab's polygon where that has
 // one sign, but outside the clip interval no root counts). That part's
 // polygon, restricted from c in convex weights as tile_root's are, has its
-// rounding bounded by poly_err too; where it still comes within it of
-// zero, the part is halved as by the exclusion test, and each piece
-// (rounded once more) must stay twice the bound away from zero: a proof,
-// within the bound, that the exact ray polynomial has no root there.
+// rounding bounded by poly_err too, and per coefficient by e (coeff_err,
+// restricted alike); where it still comes within that of zero, the part
+// is halved as by the exclusion test, and each piece (rounded once more)
+// must stay twice its bound away from zero: a proof, within the bound,
+// that the exact ray polynomial has no root there.
 bool part_in_doubt(REAL c[N], REAL ta, REAL tb, REAL t, float wspan,
-                   int slot, int col, REAL bv[N])
+                   int slot, int col, REAL bv[N], REAL e[N])
 {
     REAL hi = t >= 0.0 ? t - REAL(UNC_GAP) / REAL(wspan) : tb;
     if (hi <= ta)
         return false; // the root is within the gap of the start
-    REAL p[N];
+    REAL p[N], ep[N];
     bern_restrict(c, ta, hi, p);
     if (!near_in_doubt(min_abs(p, N), slot, col, bv))
         return false;
-    REAL m = exclusion_near(p, 1.0);
-    return m < 2.0 * POLY_ERR && m < 2.0 * poly_err(slot, col, bv);
+    bern_restrict(e, ta, hi, ep);
+    if (!has_sign_change(p) && min_ratio(p, ep) > 1.0)
+        return false;
+    return exclusion_near(p, ep, true, 1.0) < 2.0;
 }
 
 // Whether the answer t (tile coordinates, -1 for a miss) of the ray
@@ -248,9 +283,15 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
 {
     if (lost)
         return true;
-    if (near_in_doubt(near, slot, col, bv) &&
-        part_in_doubt(c, ta, tb, t, wspan, slot, col, bv))
-        return true;
+    // the bound per coefficient, formed only where a test needs it
+    REAL e[N];
+    bool have_e = false;
+    if (near_in_doubt(near, slot, col, bv)) {
+        coeff_err(slot, col, bv, e);
+        have_e = true;
+        if (part_in_doubt(c, ta, tb, t, wspan, slot, col, bv, e))
+            return true;
+    }
     if (!has_sign_change(c))
         return false; // one sign on the whole slab: near said it all
     REAL cr[N];
@@ -263,8 +304,14 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
         bool quad;
         REAL sp = root_spread(cr, s, UNC_SPREAD_SHARE * POLY_ERR, quad);
         if (quad && sp * wper > REAL(UNC_SPREAD)) {
-            REAL e = UNC_SPREAD_SHARE * poly_err(slot, col, bv);
-            sp = root_spread(cr, s, e, quad);
+            // the polygon's rounding at s: e restricted to [ta, tb] there
+            if (!have_e)
+                coeff_err(slot, col, bv, e);
+            have_e = true;
+            REAL er[N];
+            bern_restrict(e, ta, tb, er);
+            REAL es = min(poly_err(slot, col, bv), bern_eval(er, s));
+            sp = root_spread(cr, s, UNC_SPREAD_SHARE * es, quad);
             if (quad && sp * wper > REAL(UNC_SPREAD))
                 return true;
         }
@@ -285,9 +332,12 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
             return false; // the root is within UNC_GAP of the start
     }
     // the pieces' restriction rounds once more: twice the typical rounding
-    REAL m = exclusion_near(cr, hi);
-    return m < 2.0 * UNC_TYPICAL * POLY_ERR &&
-           m < 2.0 * UNC_TYPICAL * poly_err(slot, col, bv);
+    // (the bound per coefficient instead, where smaller, let a hit of the
+    // Chmutov surface of degree 24 through: docs/DESIGN.md)
+    REAL typ[N], tp = UNC_TYPICAL * poly_err(slot, col, bv);
+    for (int k = 0; k < N; k++)
+        typ[k] = tp;
+    return exclusion_near(cr, typ, false, hi) < 2.0;
 }
 
 // The Jacobian J of the tile's map at tile coordinates (u, v, t) of pixel

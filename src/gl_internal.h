@@ -124,16 +124,19 @@ as_status as__ctx_osmesa(int debug, as_ctx **out);
  * in the order of the renderer's buffers (AS_BIND_UNCERTAIN: the ray
  * pass's uncertain pixels, then their re-traced patches; AS_BIND_GMAG: the
  * slots' coefficient sizes for the rounding bound; AS_BIND_HMAG: their
- * column tables, written by pass 1); texture and image
+ * column tables, written by pass 1; AS_BIND_HA: the column tables of
+ * |g|, pass 1's too, for the rounding bound per coefficient); texture and image
  * units (image and texture units are separate name spaces). */
 enum {
     AS_BIND_FRAME, AS_BIND_SLOTS, AS_BIND_G, AS_BIND_H, AS_BIND_HU,
     AS_BIND_TILESLOT, AS_BIND_EDGES, AS_BIND_SAMPLES, AS_BIND_ITERS,
-    AS_BIND_UNCERTAIN, AS_BIND_GMAG, AS_BIND_HMAG, AS_BIND_LIVE, AS_NBIND
+    AS_BIND_UNCERTAIN, AS_BIND_GMAG, AS_BIND_HMAG, AS_BIND_LIVE, AS_BIND_HA,
+    AS_NBIND
 };
 enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
        AS_UNIT_COARSE_TEX = 3, AS_UNIT_COLOR_TEX = 4, AS_UNIT_H_TEX = 5,
-       AS_UNIT_HU_TEX = 6, AS_UNIT_G_TEX = 7, AS_UNIT_DEPTH_IMAGE = 1 };
+       AS_UNIT_HU_TEX = 6, AS_UNIT_G_TEX = 7, AS_UNIT_HA_TEX = 8,
+       AS_UNIT_DEPTH_IMAGE = 1 };
 
 /* Every value a shader shares with C, under the same name: each becomes a
  * line "#define NAME value" at the top of every shader
@@ -146,10 +149,10 @@ enum { AS_UNIT_COLOR_IMAGE = 0, AS_UNIT_DEPTH_TEX = 1, AS_UNIT_SING_TEX = 2,
     X(AS_BIND_FRAME) X(AS_BIND_SLOTS) X(AS_BIND_G) X(AS_BIND_H)               \
     X(AS_BIND_HU) X(AS_BIND_TILESLOT) X(AS_BIND_EDGES) X(AS_BIND_SAMPLES)     \
     X(AS_BIND_ITERS) X(AS_BIND_UNCERTAIN) X(AS_BIND_GMAG) X(AS_BIND_HMAG)     \
-    X(AS_BIND_LIVE) X(AS_PLAN_MAX_SLABS)                                      \
+    X(AS_BIND_LIVE) X(AS_BIND_HA) X(AS_PLAN_MAX_SLABS)                        \
     X(AS_UNIT_COLOR_IMAGE) X(AS_UNIT_DEPTH_TEX) X(AS_UNIT_SING_TEX)           \
     X(AS_UNIT_COARSE_TEX) X(AS_UNIT_COLOR_TEX) X(AS_UNIT_H_TEX)              \
-    X(AS_UNIT_HU_TEX) X(AS_UNIT_G_TEX) X(AS_UNIT_DEPTH_IMAGE)
+    X(AS_UNIT_HU_TEX) X(AS_UNIT_G_TEX) X(AS_UNIT_HA_TEX) X(AS_UNIT_DEPTH_IMAGE)
 
 /* The AS_GLSL_SHARED lines into buf; the length written (as snprintf). */
 int as__glsl_shared_defines(char *buf, size_t size);

@@ -279,6 +279,22 @@ static void gen_contract_row(strbuf *b, int n, int j, const char *table,
     }
 }
 
+/* name(base, bv, out): out_k = sum_j B_j(v) T[j][k] from the column table
+ * that the fetch macro `table` reads; rolled: a loop over j. */
+static void gen_contract_one(strbuf *b, int n, int rolled, const char *name,
+                             const char *table)
+{
+    put(b, "void %s(int base, REAL bv[N], out REAL o[N])\n{\n    VEC4 h;\n",
+        name);
+    for (int k = 0; k < n; k++)
+        put(b, "    o[%d] = 0.0;\n", k);
+    if (rolled)
+        put(b, "    for (int j = 0; j < %d; j++) {\n", n);
+    for (int j = 0; j < (rolled ? 1 : n); j++)
+        gen_contract_row(b, n, rolled ? -1 : j, table, "o", "bv", NULL, NULL);
+    put(b, rolled ? "    }\n}\n\n" : "}\n\n");
+}
+
 /* c_k = sum_j B_j(v) H[j][k] (and cv with B_j'(v)) from the column
  * tables, one vector load per group of four k; rolled: a loop over j. */
 static void gen_contract(strbuf *b, int d, int rolled)
@@ -294,15 +310,8 @@ static void gen_contract(strbuf *b, int d, int rolled)
         gen_contract_row(b, n, rolled ? -1 : j, "H_FETCH", "c", "bv", "cv", "dbv");
     put(b, rolled ? "    }\n}\n\n" : "}\n\n");
 
-    put(b, "void contract_u_poly(int base, REAL bv[N], out REAL cu[N])\n{\n"
-           "    VEC4 h;\n");
-    for (int k = 0; k < n; k++)
-        put(b, "    cu[%d] = 0.0;\n", k);
-    if (rolled)
-        put(b, "    for (int j = 0; j < %d; j++) {\n", n);
-    for (int j = 0; j < (rolled ? 1 : n); j++)
-        gen_contract_row(b, n, rolled ? -1 : j, "HU_FETCH", "cu", "bv", NULL, NULL);
-    put(b, rolled ? "    }\n}\n\n" : "}\n\n");
+    gen_contract_one(b, n, rolled, "contract_u_poly", "HU_FETCH");
+    gen_contract_one(b, n, rolled, "contract_abs_poly", "HA_FETCH");
 }
 
 /* Index of the first sign change (or zero) of the polygon c[0..d], -1 if

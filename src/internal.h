@@ -533,9 +533,11 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
  * zero-padded (glsl/common.glsl's NQ). */
 int as__plan_row_len(int d);
 
-/* The pixels pixels[0..n-1] (x | y << 16) of a frame planned in pl,
- * traced again in double from f over their tiles' live slabs
- * (as__retrace_ray), each as a patch of four words: the pixel, the
+/* The pixels pixels[0..n-1] of a frame planned in pl, each
+ * x | k0 << 14 | y << 16 | (k0 >> 2) << 30 (k0: the tile's first slab in
+ * doubt, 0 for all), traced again in double from f over their tiles'
+ * live slabs from k0 on (as__retrace_ray), each as a patch of four
+ * words: the pixel (x | y << 16), the
  * depth's bits (-1 for a miss), RGBA8 shaded with style, 0 (retrace.c);
  * *balled: how many of them the ball fall-back traced. On the pool's
  * threads (NULL: the caller's alone); the patches are the same either

@@ -44,7 +44,7 @@ struct as_renderer {
     program_set progs[MAX_PROGRAMS];
     int nprogs;
     GLuint buf[AS_NBIND], vao, fbo, tex_color, tex_depth, tex_sing;
-    GLuint tex_h[3];    /* buffer textures over H, HU and G (float) */
+    GLuint tex_h[4];    /* buffer textures over H, HU, G and HA (float) */
     GLint max_texels;   /* GL_MAX_TEXTURE_BUFFER_SIZE                   */
     GLuint fbo_coarse, tex_coarse; /* preconditioning: the coarse depths   */
     int coarse_w, coarse_h;
@@ -185,7 +185,7 @@ static as_status setup_gl(as_renderer *r)
                                 NULL, GL_TRUE);
     }
     gl->GenBuffers(AS_NBIND, r->buf);
-    gl->GenTextures(3, r->tex_h);
+    gl->GenTextures(4, r->tex_h);
     gl->GetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &r->max_texels);
     gl->GenBuffers(1, &r->vbo);
     gl->GenVertexArrays(1, &r->vao);
@@ -282,7 +282,7 @@ void as_renderer_destroy(as_renderer *r)
         if (r->buf[0])
             r->gl.DeleteBuffers(AS_NBIND, r->buf);
         if (r->tex_h[0])
-            r->gl.DeleteTextures(3, r->tex_h);
+            r->gl.DeleteTextures(4, r->tex_h);
         if (r->vbo)
             r->gl.DeleteBuffers(1, &r->vbo);
         if (r->vao)
@@ -929,12 +929,13 @@ static int live_blocks(as_renderer *r, const as_plan *pl,
     return nv;
 }
 
-/* Bind (or unbind) the buffer textures over H, HU and G on their units. */
+/* Bind (or unbind) the buffer textures over H, HU, G and HA on their
+ * units. */
 static void bind_tables(as_renderer *r, int on)
 {
-    static const int units[3] = {AS_UNIT_H_TEX, AS_UNIT_HU_TEX,
-                                 AS_UNIT_G_TEX};
-    for (int i = 0; i < 3; i++) {
+    static const int units[4] = {AS_UNIT_H_TEX, AS_UNIT_HU_TEX,
+                                 AS_UNIT_G_TEX, AS_UNIT_HA_TEX};
+    for (int i = 0; i < 4; i++) {
         r->gl.ActiveTexture(GL_TEXTURE0 + (GLenum)units[i]);
         r->gl.BindTexture(GL_TEXTURE_BUFFER, on ? r->tex_h[i] : 0);
     }
@@ -954,10 +955,12 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, (GLuint)b, r->buf[b]);
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_GMAG, r->buf[AS_BIND_GMAG]);
     gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_HMAG, r->buf[AS_BIND_HMAG]);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_HA, r->buf[AS_BIND_HA]);
     bind_tables(r, 1);
     if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
         gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
+        gl->Uniform1i(1, rin->on);
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw *
                             (as__plan_row_len(fd->deg) / 4));
         /* later passes read the tables as buffer textures */
@@ -1053,8 +1056,8 @@ static as_status attach_tables(as_renderer *r, const as_plan *pl)
                         "this GL's buffer texture limit of %d texels (use "
                         "fewer tiles or slabs, or a smaller image)",
                         AS_MAX(hsize, gsize) >> 20, r->max_texels);
-    static const int bufs[3] = {AS_BIND_H, AS_BIND_HU, AS_BIND_G};
-    for (int i = 0; i < 3; i++) {
+    static const int bufs[4] = {AS_BIND_H, AS_BIND_HU, AS_BIND_G, AS_BIND_HA};
+    for (int i = 0; i < 4; i++) {
         r->gl.BindTexture(GL_TEXTURE_BUFFER, r->tex_h[i]);
         r->gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, r->buf[bufs[i]]);
     }
@@ -1076,7 +1079,7 @@ static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
     size_t pixels = (size_t)r->fr.width * r->fr.height;
     return sizeof(as_gl_frame) +
            (size_t)pl->nslots * AS_PLAN_SLOT_FLOATS * sizeof(float) +
-           pl->g_bytes + 2 * hsize + hmag_bytes(pl) +
+           pl->g_bytes + 3 * hsize + hmag_bytes(pl) +
            (size_t)pl->tx * pl->ty * 4 +
            (16 + 4 * pixels) + (size_t)aa_pixels * 4 * 4 * sizeof(float) +
            AS_PLAN_MAX_SLABS * 16 + /* the samples' lists, two of them */
@@ -1227,6 +1230,7 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, hsize);
         scratch(r, AS_BIND_HU, hsize);
     }
+    scratch(r, AS_BIND_HA, hsize);
     if ((st = attach_tables(r, pl)) != AS_OK)
         return st;
     scratch(r, AS_BIND_HMAG, hmag_bytes(pl));

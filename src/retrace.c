@@ -218,17 +218,27 @@ static double interp_bound(ray_ctx *R, double a, double b, const double *c,
     return lebesgue * (worst + 4 * (d + 1) * U_DBL * cmax);
 }
 
-/* f's sign at global w where its rounding bound makes it certain, else 0. */
-static int certain_sign(ray_ctx *R, double w)
+/* f's signs at global w0 and w1 where its rounding bound makes them
+ * certain, else 0: one batch of the program for both points and one
+ * abs_bound on the larger |x_i| of the two (A grows with each |x_i|, so
+ * that bound holds at both). */
+static void certain_signs(ray_ctx *R, double w0, double w1, int s[2])
 {
-    double p[3], ax[3], v;
-    ray_point(R, w, p);
+    double p[2][3], ax[3], x[2], y[2], z[2], v[2];
+    ray_point(R, w0, p[0]);
+    ray_point(R, w1, p[1]);
     for (int i = 0; i < 3; i++)
-        ax[i] = fabs(p[i]);
+        ax[i] = fmax(fabs(p[0][i]), fabs(p[1][i]));
+    for (int k = 0; k < 2; k++) {
+        x[k] = p[k][0];
+        y[k] = p[k][1];
+        z[k] = p[k][2];
+    }
     double *stack = R->work + stacks_at(R->eq->poly.deg);
-    as__equation_eval_points(R->eq, 1, &p[0], &p[1], &p[2], stack, &v);
+    as__equation_eval_points(R->eq, 2, x, y, z, stack, v);
     double e = abs_bound(&R->eq->prog, ax, stack);
-    return v > e ? 1 : v < -e ? -1 : 0;
+    for (int k = 0; k < 2; k++)
+        s[k] = v[k] > e ? 1 : v[k] < -e ? -1 : 0;
 }
 
 /* 1 if the polygon c, within margin of f's, proves no root: every piece
@@ -273,8 +283,9 @@ static int certain(ray_ctx *R, double a, double b, const double *c,
         return no_root(d, c, margin, CHECK_DEPTH, &pieces);
     double h = CHECK_BRACKET_W / (b - a), t0 = fmax(0, t - h);
     double t1 = fmin(1, t + h);
-    int s0 = certain_sign(R, a + t0 * (b - a));
-    if (s0 == 0 || certain_sign(R, a + t1 * (b - a)) != -s0)
+    int sg[2];
+    certain_signs(R, a + t0 * (b - a), a + t1 * (b - a), sg);
+    if (sg[0] == 0 || sg[1] != -sg[0])
         return 0;
     if (t0 <= 0)
         return 1;
@@ -332,7 +343,8 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
                        const double *wa, const double *wb, double *work,
                        as__ball_ray **ball, int *balled, double normal[3])
 {
-    ray_ctx R = {.eq = eq, .work = work, .ro = {.tol = 1e-12}};
+    ray_ctx R = {.eq = eq, .work = work,
+                 .ro = {.tol = 1e-12, .no_multiplicity = 1}};
     double f[3], a, b;
     *balled = 0;
     as_frustum_ray(fr, px, py, R.n, f);
@@ -366,17 +378,24 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
     return w;
 }
 
-/* Pixel (p, q)'s patch: its tile's live slabs as the intervals. */
+/* An uncertain list's entry: x | k0 << 14 | y << 16 | (k0 >> 2) << 30. */
+_Static_assert(AS_MAX_IMAGE_SIDE <= 1 << 14, "pixel coordinates in 14 bits");
+_Static_assert(AS_PLAN_MAX_SLABS <= 16, "a tile's slab index in 4 bits");
+
+/* Pixel (p, q)'s patch: its tile's live slabs as the intervals, from
+ * the first one the ray pass was in doubt in (the slabs in front of it
+ * are certain misses: glsl/raycast.frag.glsl, uncertain_entry). */
 static int retrace_one(const as_plan *pl, const as_equation *eq,
                        const as_frustum *fr, const as_clip *clip,
                        const as_style *style, uint32_t pix, double *work,
                        as__ball_ray **ball, uint32_t out[4])
 {
-    int p = (int)(pix & 0xffffu), q = (int)(pix >> 16);
+    int p = (int)(pix & 0x3fffu), q = (int)(pix >> 16 & 0x3fffu);
+    int k0 = (int)(pix >> 14 & 3u) | (int)(pix >> 30) << 2;
     int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
     double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
     int ns = 0;
-    for (int k = 0; k < pl->slabs && first >= 0; k++) {
+    for (int k = k0; k < pl->slabs && first >= 0; k++) {
         const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
         if (sl[4] < AS_SLAB_EMPTY_W0) {
             wa[ns] = sl[4];
@@ -398,7 +417,7 @@ static int retrace_one(const as_plan *pl, const as_equation *eq,
         rgb[3] = 1;
     }
     float depth = (float)w;
-    out[0] = pix;
+    out[0] = (uint32_t)p | (uint32_t)q << 16;
     memcpy(&out[1], &depth, sizeof depth);
     out[2] = out[3] = 0;
     for (int i = 0; i < 4; i++)

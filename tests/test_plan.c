@@ -421,6 +421,82 @@ static void test_retrace_matches_reference(void **state)
     as_scene_free(&s);
 }
 
+/* The slot of pixel i's tile whose slab holds depth w, as the ray pass
+ * counts them (empty slots too), or -1. */
+static int slab_of(const as_plan *p, int i, float w)
+{
+    int first = p->tile_slot[(i / W / p->th) * p->tx + i % W / p->tw];
+    for (int k = 0; k < p->slabs && first >= 0; k++) {
+        const float *sl = p->slots + AS_PLAN_SLOT_FLOATS * (first + k);
+        if (sl[4] < AS_SLAB_EMPTY_W0 && w >= sl[4] && w <= sl[5])
+            return k;
+    }
+    return -1;
+}
+
+/* The uncertain list's slab field (the ray pass's first slab in doubt):
+ * the re-trace from the slab that holds a pixel's first hit gives the
+ * same patch as from the front, bit for bit, and the patch names the
+ * pixel alone; from the slab behind it, never that hit (so the field is
+ * honoured). */
+static void test_retrace_from_slab(void **state)
+{
+    (void)state;
+    as_scene s;
+    load_default_clip(&s);
+    as_frustum fr;
+    as_plan p;
+    plan_scene(&s, W, H, NULL, &fr, &p);
+    assert_true(p.slabs >= 2);
+    as_clip clip;
+    as_clip_resolve(&s.clip, &clip);
+    as_style style;
+    as_style_resolve(&s.style, &style);
+    enum { N0 = W * H };
+    uint32_t *pix = malloc(N0 * 15 * sizeof *pix), *front = pix + N0;
+    uint32_t *from = front + 4 * N0, *list = from + 4 * N0;
+    uint32_t *behind = list + N0, *pix2 = behind + N0;
+    assert_non_null(pix);
+    for (int i = 0; i < N0; i++)
+        pix[i] = (uint32_t)(i % W) | (uint32_t)(i / W) << 16;
+    size_t balled;
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, N0, pix,
+                             front, &balled));
+    int n = 0, nb = 0;
+    for (int i = 0; i < N0; i++) {
+        float w;
+        memcpy(&w, &front[4 * i + 1], sizeof w);
+        int k = w >= 0 ? slab_of(&p, i, w) : -1;
+        if (k < 1)
+            continue; /* a miss, or a hit in the front slab */
+        uint32_t f = (uint32_t)k;
+        list[n] = pix[i] | (f & 3u) << 14 | (f >> 2) << 30;
+        pix2[n++] = (uint32_t)i;
+        if (k + 1 < p.slabs)
+            behind[nb++] = pix[i] | ((f + 1) & 3u) << 14 | ((f + 1) >> 2) << 30;
+    }
+    printf("    %d hits behind the front slab\n", n);
+    assert_true(n > 50 && nb > 20);
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, (size_t)n,
+                             list, from, &balled));
+    for (int j = 0; j < n; j++)
+        assert_memory_equal(&from[4 * j], &front[4 * pix2[j]],
+                            4 * sizeof *from);
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, (size_t)nb,
+                             behind, from, &balled));
+    for (int j = 0; j < nb; j++) {
+        float w, w0;
+        uint32_t i = from[4 * j] & 0xffffu, q = from[4 * j] >> 16;
+        memcpy(&w, &from[4 * j + 1], sizeof w);
+        memcpy(&w0, &front[4 * (q * W + i) + 1], sizeof w0);
+        assert_true(i < W && q < H);
+        assert_true(w != w0);
+    }
+    free(pix);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
 /* The re-trace's normals: the program differentiated forward agrees
  * with the expanded gradient (an independent computation from the
  * expanded coefficients) to rounding, relative to the gradient terms'
@@ -524,6 +600,7 @@ int main(void)
         cmocka_unit_test(test_precision_and_splitting),
         cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
+        cmocka_unit_test(test_retrace_from_slab),
         cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
