@@ -497,6 +497,108 @@ static void test_retrace_from_slab(void **state)
     as_scene_free(&s);
 }
 
+/* B_0..B_d at t in float, by the recurrence of de Casteljau (a float
+ * basis as the shaders form it, with its own rounding). */
+static void basis_f(int d, float t, float *b)
+{
+    float s = 1.0f - t;
+    b[0] = 1.0f;
+    for (int r = 1; r <= d; r++) {
+        b[r] = t * b[r - 1];
+        for (int i = r - 1; i > 0; i--)
+            b[i] = s * b[i] + t * b[i - 1];
+        b[0] *= s;
+    }
+}
+
+/* c restricted to [a, b] in float: the left piece at b, then its right
+ * piece at a / b, as glsl/roots.glsl's bern_restrict. */
+static void restrict_f(int d, float *c, float a, float b)
+{
+    for (int r = 1; r <= d; r++) /* left at b: c[i] on [0, b] */
+        for (int i = d; i >= r; i--)
+            c[i] = (1.0f - b) * c[i - 1] + b * c[i];
+    float t = a / b;
+    for (int r = 1; r <= d; r++) /* right at t */
+        for (int i = 0; i + r <= d; i++)
+            c[i] = (1.0f - t) * c[i] + t * c[i + 1];
+}
+
+/* The ray pass's rounding bound per coefficient (glsl/trace.glsl,
+ * coeff_err): a ray's polygon formed in float as the shaders form it (H
+ * over i per column, then over j, then restricted to [ta, tb]) is within
+ * POLY_ERR times the same restriction of M_k = sum_ij B_i B_j |g_ijk| of
+ * the polygon computed in double from the same float coefficients, on
+ * every coefficient of every sampled ray of every live slab (the Chmutov
+ * surface of degree 16 in the default sphere); and that bound is smaller
+ * than the one scalar bound (poly_err: M with max_k |g_ijk|) on most. */
+static void test_coeff_err_bound(void **state)
+{
+    (void)state;
+    as_scene s;
+    load_default_clip(&s);
+    as_frustum fr;
+    as_plan p;
+    plan_scene(&s, W, H, NULL, &fr, &p);
+    assert_int_equal(p.real, sizeof(float));
+    int d = p.deg, n = d + 1, rl = as__plan_row_len(d);
+    double worst = 0;
+    long coeffs = 0, sharper = 0;
+    for (int sl = 0; sl < p.nslots; sl++) {
+        const float *slot = p.slots + AS_PLAN_SLOT_FLOATS * sl;
+        if (slot[4] >= AS_SLAB_EMPTY_W0)
+            continue;
+        const float *g = (const float *)p.g + (size_t)sl * n * n * rl;
+        for (int ray = 0; ray < 6; ray++) {
+            float u = (float)((ray * 7 % p.tw + 0.5) / (slot[1] - slot[0]));
+            float v = (float)((ray * 5 % p.th + 0.5) / (slot[3] - slot[2]));
+            float ta = 0.05f * (float)ray, tb = 1.0f - 0.07f * (float)ray;
+            float bu[AS_MAX_DEGREE + 1], bv[AS_MAX_DEGREE + 1];
+            float cf[AS_MAX_DEGREE + 1] = {0};
+            double c[AS_MAX_DEGREE + 1] = {0}, m[AS_MAX_DEGREE + 1] = {0};
+            double mscalar = 0, bud[AS_MAX_DEGREE + 1], bvd[AS_MAX_DEGREE + 1];
+            basis_f(d, u, bu);
+            basis_f(d, v, bv);
+            as_bern_basis(d, u, bud);
+            as_bern_basis(d, v, bvd);
+            for (int j = 0; j < n; j++) {
+                float h[AS_MAX_DEGREE + 1] = {0};
+                for (int i = 0; i < n; i++) {
+                    const float *row = g + (size_t)(i * n + j) * rl;
+                    double w = bud[i] * bvd[j], mij = 0;
+                    for (int k = 0; k < n; k++) {
+                        h[k] += bu[i] * row[k];
+                        c[k] += w * row[k];
+                        m[k] += w * fabs(row[k]);
+                        mij = fmax(mij, fabs(row[k]));
+                    }
+                    mscalar += w * mij;
+                }
+                for (int k = 0; k < n; k++)
+                    cf[k] += bv[j] * h[k];
+            }
+            restrict_f(d, cf, ta, tb);
+            double cr[AS_MAX_DEGREE + 1], mr[AS_MAX_DEGREE + 1];
+            as_bern_restrict(d, c, ta, tb, cr);
+            as_bern_restrict(d, m, ta, tb, mr);
+            for (int k = 0; k < n; k++) {
+                double e = AS_FLOAT_POLY_ERR(d) * mr[k];
+                worst = fmax(worst, fabs(cf[k] - cr[k]) / e);
+                coeffs++;
+                sharper += mr[k] < 0.5 * mscalar;
+            }
+        }
+    }
+    printf("    %ld coefficients: largest error %.3g of the bound, %.1f%% "
+           "with it below half the scalar one\n", coeffs, worst,
+           100.0 * sharper / coeffs);
+    assert_true(coeffs > 1000);
+    assert_true(worst <= 1.0);
+    assert_true(sharper > coeffs / 4);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
 /* The re-trace's normals: the program differentiated forward agrees
  * with the expanded gradient (an independent computation from the
  * expanded coefficients) to rounding, relative to the gradient terms'
@@ -601,6 +703,7 @@ int main(void)
         cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
         cmocka_unit_test(test_retrace_from_slab),
+        cmocka_unit_test(test_coeff_err_bound),
         cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
