@@ -374,6 +374,17 @@ static void test_split_halves(void **state)
     as_scene_free(&s);
 }
 
+/* The Chmutov surface of degree 16 in the default clip sphere, planned
+ * at W x H, with its clip region and style resolved for the re-trace. */
+static void retrace_setup(as_scene *s, as_frustum *fr, as_plan *p,
+                          as_clip *clip, as_style *style)
+{
+    load_default_clip(s);
+    plan_scene(s, W, H, NULL, fr, p);
+    as_clip_resolve(&s->clip, clip);
+    as_style_resolve(&s->style, style);
+}
+
 /* Every pixel traced again in double from f (what the uncertain ones
  * get) agrees with the direct reference renderer, here the Chmutov
  * surface of degree 16 in the default clip sphere. */
@@ -381,14 +392,11 @@ static void test_retrace_matches_reference(void **state)
 {
     (void)state;
     as_scene s;
-    load_default_clip(&s);
     as_frustum fr;
     as_plan p;
-    plan_scene(&s, W, H, NULL, &fr, &p);
     as_clip clip;
-    as_clip_resolve(&s.clip, &clip);
     as_style style;
-    as_style_resolve(&s.style, &style);
+    retrace_setup(&s, &fr, &p, &clip, &style);
     uint32_t *pix = malloc(W * H * 5 * sizeof *pix), *patch = pix + W * H;
     float *ref = malloc(W * H * sizeof *ref);
     assert_non_null(pix);
@@ -442,17 +450,14 @@ static int slab_of(const as_plan *p, int i, float w)
 static void test_retrace_from_slab(void **state)
 {
     (void)state;
-    as_scene s;
-    load_default_clip(&s);
-    as_frustum fr;
-    as_plan p;
-    plan_scene(&s, W, H, NULL, &fr, &p);
-    assert_true(p.slabs >= 2);
-    as_clip clip;
-    as_clip_resolve(&s.clip, &clip);
-    as_style style;
-    as_style_resolve(&s.style, &style);
     enum { N0 = W * H };
+    as_plan p;
+    as_scene s;
+    as_frustum fr;
+    as_style style;
+    as_clip clip;
+    retrace_setup(&s, &fr, &p, &clip, &style);
+    assert_true(p.slabs >= 2);
     uint32_t *pix = malloc(N0 * 15 * sizeof *pix), *front = pix + N0;
     uint32_t *from = front + 4 * N0, *list = from + 4 * N0;
     uint32_t *behind = list + N0, *pix2 = behind + N0;
