@@ -118,6 +118,182 @@ int cli_parse_param(const char *s, as_param *params, int *n)
     return 0;
 }
 
+/* "--sweep:1:COL: what", then the argument and a caret under COL (1-based),
+ * as the equation's parse errors are shown. */
+static int sweep_fail(const char *s, const char *at, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static int sweep_fail(const char *s, const char *at, const char *fmt, ...)
+{
+    char msg[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    int col = (int)(at - s);
+    if (col > 160) /* a long argument: the message alone */
+        return cli_fail(EXIT_USAGE, "--sweep:1:%d: %s", col + 1, msg);
+    return cli_fail(EXIT_USAGE, "--sweep:1:%d: %s\n    %s\n    %*s^",
+                    col + 1, msg, s, col, "");
+}
+
+/* The number in s[from, to) of sweep argument `s`, finite; 0 or EXIT_USAGE. */
+static int sweep_number(const char *s, const char *from, const char *to,
+                        double *v)
+{
+    char buf[64], *end;
+    int len = (int)(to - from);
+    if (len == 0)
+        return sweep_fail(s, from, "a number is missing");
+    if (len >= (int)sizeof buf || isspace((unsigned char)*from))
+        return sweep_fail(s, from, "'%.*s' is not a number", len, from);
+    memcpy(buf, from, (size_t)len);
+    buf[len] = '\0';
+    *v = strtod(buf, &end);
+    if (end == buf || *end)
+        return sweep_fail(s, from, "'%s' is not a number", buf);
+    if (!isfinite(*v))
+        return sweep_fail(s, from, "'%s' is not a finite number", buf);
+    return 0;
+}
+
+int cli_parse_sweep(const char *s, cli_sweep *sw)
+{
+    const char *eq = strchr(s, '=');
+    const char *c1 = eq ? strchr(eq + 1, ':') : NULL;
+    const char *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
+    if (!eq || eq == s || !c2)
+        return cli_fail(EXIT_USAGE, "--sweep wants NAME=FROM:TO:FRAMES "
+                        "(mu=1:1.5:10), not '%s'", s);
+    if (eq - s >= AS_MAX_NAME)
+        return sweep_fail(s, s, "the parameter name must have 1 to %d "
+                          "characters", AS_MAX_NAME - 1);
+    double from, to;
+    int r;
+    if ((r = sweep_number(s, eq + 1, c1, &from)) ||
+        (r = sweep_number(s, c1 + 1, c2, &to)))
+        return r;
+    char *end;
+    long frames = 0;
+    if (!parse_digits(c2 + 1, &frames, &end) || *end || frames < 1 ||
+        frames > CLI_MAX_FRAMES)
+        return sweep_fail(s, c2 + 1, "the number of frames must be 1..%d, "
+                          "not '%s'", CLI_MAX_FRAMES, c2 + 1);
+    for (int i = 0; i < sw->n; i++)
+        if (strlen(sw->p[i].name) == (size_t)(eq - s) &&
+            strncmp(sw->p[i].name, s, (size_t)(eq - s)) == 0)
+            return cli_fail(EXIT_USAGE, "--sweep %s: the parameter '%s' is "
+                            "swept twice", s, sw->p[i].name);
+    if (sw->frames && frames != sw->frames)
+        return cli_fail(EXIT_USAGE, "--sweep %s: %ld frames, but the other "
+                        "--sweep has %d (all parameters move together)", s,
+                        frames, sw->frames);
+    if (sw->n == AS_MAX_PARAMS)
+        return cli_fail(EXIT_USAGE, "too many --sweep (limit %d)",
+                        AS_MAX_PARAMS);
+    memcpy(sw->p[sw->n].name, s, (size_t)(eq - s));
+    sw->p[sw->n].name[eq - s] = '\0';
+    sw->p[sw->n].from = from;
+    sw->p[sw->n++].to = to;
+    sw->frames = (int)frames;
+    return 0;
+}
+
+double cli_sweep_value(const cli_sweep *sw, int i, int k)
+{
+    double a = sw->p[i].from, b = sw->p[i].to;
+    if (sw->frames < 2 || k == 0)
+        return a;
+    if (k == sw->frames - 1)
+        return b; /* exactly the given end */
+    return a + (b - a) * k / (sw->frames - 1);
+}
+
+int cli_sweep_frame(const cli_sweep *sw, int k, as_scene *s)
+{
+    for (int i = 0; i < sw->n; i++)
+        if (as_scene_set_param(s, sw->p[i].name, cli_sweep_value(sw, i, k)) !=
+            AS_OK)
+            return cli_fail(EXIT_USAGE, "--sweep: %s", as_error_message());
+    if (as_scene_compile(s) != AS_OK) {
+        char v[32];
+        if (k == 0) /* as without a sweep */
+            return cli_fail(EXIT_INPUT, "%s", as_error_message());
+        cli_format_double(cli_sweep_value(sw, 0, k), v);
+        return cli_fail(EXIT_INPUT, "%s\n    (in frame %d of the sweep, "
+                        "%s=%s)", as_error_message(), k, sw->p[0].name, v);
+    }
+    return 0;
+}
+
+void cli_format_double(double v, char out[32])
+{
+    for (int digits = 15; digits <= 17; digits++) {
+        snprintf(out, 32, "%.*g", digits, v);
+        if (strtod(out, NULL) == v)
+            return;
+    }
+}
+
+/* The frame number of a pattern: "%d" or "%0Nd"; its length, or 0. */
+static int frame_conversion(const char *p)
+{
+    if (p[1] == 'd')
+        return 2;
+    if (p[1] == '0' && p[2] >= '1' && p[2] <= '9' && p[3] == 'd')
+        return 4;
+    return 0;
+}
+
+int cli_check_pattern(const char *opt, const char *pattern)
+{
+    int n = 0;
+    for (const char *p = pattern; *p; p++) {
+        if (*p != '%')
+            continue;
+        if (p[1] == '%') {
+            p++;
+            continue;
+        }
+        int len = frame_conversion(p);
+        if (!len)
+            return cli_fail(EXIT_USAGE, "%s %s: '%.4s' is no frame number "
+                            "(use %%d or %%0Nd, and %%%% for a percent sign)",
+                            opt, pattern, p);
+        if (++n == 2)
+            return cli_fail(EXIT_USAGE, "%s %s: two frame numbers; a sweep's "
+                            "file names need exactly one (%%d or %%0Nd)", opt,
+                            pattern);
+        p += len - 1;
+    }
+    if (n == 0)
+        return cli_fail(EXIT_USAGE, "%s %s: no frame number; a sweep's file "
+                        "names need exactly one (%%d or %%0Nd, as "
+                        "frame%%03d.png)", opt, pattern);
+    return 0;
+}
+
+int cli_frame_name(const char *pattern, int k, char *out, size_t size)
+{
+    size_t n = 0;
+    for (const char *p = pattern; *p && n < size; p++) {
+        int len = *p == '%' ? frame_conversion(p) : 0;
+        if (len) {
+            int w = len == 4 ? p[2] - '0' : 0;
+            n += (size_t)snprintf(out + n, size - n, "%0*d", w, k);
+            p += len - 1;
+        } else {
+            p += *p == '%'; /* %% */
+            out[n++] = *p;
+        }
+    }
+    if (n >= size)
+        return cli_fail(EXIT_OUTPUT, "%s: the name of frame %d is longer "
+                        "than %zu bytes", pattern, k, size - 1);
+    out[n] = '\0';
+    return 0;
+}
+
 int cli_scene_option(int c, char **argv, const char *usage,
                      cli_scene_opts *o)
 {
@@ -183,6 +359,31 @@ static void warn_unused_params(const cli_scene_opts *o, const as_scene *s)
                          o->params[i].name);
 }
 
+/* A swept parameter set by --param too is a mistake. */
+static int sweep_params_known(const cli_scene_opts *o)
+{
+    for (int i = 0; i < o->sweep->n; i++)
+        for (int j = 0; j < o->nparams; j++)
+            if (strcmp(o->sweep->p[i].name, o->params[j].name) == 0)
+                return cli_fail(EXIT_USAGE, "--param %s and --sweep %s both "
+                                "set '%s'", o->params[j].name,
+                                o->params[j].name, o->params[j].name);
+    return 0;
+}
+
+/* A swept parameter the equation never reads would give equal frames. */
+static int sweep_params_used(const cli_sweep *sw, const as_scene *s)
+{
+    for (int i = 0; i < sw->n; i++)
+        for (int j = 0; j < s->nparams; j++)
+            if (strcmp(sw->p[i].name, s->params[j].name) == 0 &&
+                !as_equation_uses_param(s->eq, j))
+                return cli_fail(EXIT_USAGE, "--sweep %s: the equation has no "
+                                "parameter '%s'", sw->p[i].name,
+                                sw->p[i].name);
+    return 0;
+}
+
 int cli_load_scene(const cli_scene_opts *o, as_scene *s)
 {
     as_scene_init(s);
@@ -195,10 +396,15 @@ int cli_load_scene(const cli_scene_opts *o, as_scene *s)
         if (as_scene_set_param(s, o->params[i].name, o->params[i].value) !=
             AS_OK)
             return cli_fail(EXIT_USAGE, "--param: %s", as_error_message());
-    if (as_scene_compile(s) != AS_OK)
+    int rc;
+    if (o->sweep && o->sweep->frames) {
+        if ((rc = sweep_params_known(o)) ||
+            (rc = cli_sweep_frame(o->sweep, 0, s)))
+            return rc;
+    } else if (as_scene_compile(s) != AS_OK)
         return cli_fail(EXIT_INPUT, "%s", as_error_message());
     warn_unused_params(o, s);
-    return 0;
+    return o->sweep ? sweep_params_used(o->sweep, s) : 0;
 }
 
 /* The directory part of a path ("." for a bare name). */

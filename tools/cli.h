@@ -31,6 +31,7 @@ typedef struct cli_scene_opts {
     int threads;                  /* CPU threads; 0: one per CPU        */
     int nparams;
     as_param params[AS_MAX_PARAMS];
+    const struct cli_sweep *sweep; /* may be NULL: parameters swept      */
 } cli_scene_opts;
 
 /* The shared options, for getopt_long: short options (with the leading ':'
@@ -72,8 +73,34 @@ int cli_parse_choice(const char *opt, const char *s, const char *const *names,
  * EXIT_USAGE. */
 int cli_parse_param(const char *s, as_param *params, int *n);
 
-/* The scene of the surface file and/or equation, with the parameters set,
- * compiled. 0, or an exit status after a message; free `s` either way. */
+/* A parameter sweep (--sweep NAME=FROM:TO:FRAMES, repeatable): frame k
+ * of `frames` sets each swept parameter to FROM + (TO - FROM) * k /
+ * (frames - 1), both ends included (one frame: FROM). */
+enum { CLI_MAX_FRAMES = 10000 };
+typedef struct cli_sweep {
+    int frames; /* 0: no sweep; else the same for every parameter */
+    int n;
+    struct { char name[AS_MAX_NAME]; double from, to; } p[AS_MAX_PARAMS];
+} cli_sweep;
+/* One --sweep argument added to `sw`; 0 or EXIT_USAGE (a bad field is
+ * shown with its column, as a parse error is). */
+int cli_parse_sweep(const char *s, cli_sweep *sw);
+/* The value of swept parameter i in frame k. */
+double cli_sweep_value(const cli_sweep *sw, int i, int k);
+/* Set the swept parameters of `s` to frame k and compile; 0 or
+ * EXIT_INPUT after a message naming the frame. */
+int cli_sweep_frame(const cli_sweep *sw, int k, as_scene *s);
+/* A file name pattern for option `opt` with exactly one frame number,
+ * %d or %0Nd (N: 1..9 digits), and %% for a percent sign; 0 or EXIT_USAGE. */
+int cli_check_pattern(const char *opt, const char *pattern);
+/* The name of frame k from a checked pattern; 0 or EXIT_OUTPUT when it
+ * does not fit in `size`. */
+int cli_frame_name(const char *pattern, int k, char *out, size_t size);
+/* The shortest decimal form of v that reads back as v exactly. */
+void cli_format_double(double v, char out[32]);
+
+/* The scene of the surface file and/or equation, with the parameters set
+ * (and the swept ones at their first frame's values), compiled. 0, or an exit status after a message; free `s` either way. */
 int cli_load_scene(const cli_scene_opts *o, as_scene *s);
 
 /* An output named by option `opt` (NULL path: nothing to check) can be

@@ -22,10 +22,16 @@ static const char usage[] =
     "SURFER/jsurf files (.jsurf) and surf scripts (.pic) are read too.\n"
     "\n"
     "  -o, --output FILE       PNG to write (8-bit RGBA); without it, the\n"
-    "                          PNG a surf script's save_color_image names\n"
+    "                          PNG a surf script's save_color_image names;\n"
+    "                          with --sweep a name with one frame number,\n"
+    "                          %d or %0Nd (f%02d.png: f00.png, f01.png ...)\n"
     "  -e, --equation EXPR     the equation (replaces the file's, or alone)\n"
     "  -s, --size WxH          image size (default: the file's, else 512x512)\n"
     "  -p, --param NAME=VALUE  set a parameter (repeatable)\n"
+    "      --sweep NAME=FROM:TO:N  N frames (1..10000) in one process, NAME\n"
+    "                          going from FROM to TO in equal steps (both\n"
+    "                          ends included); repeatable, the parameters\n"
+    "                          moving together (the same N for all)\n"
     "  -b, --backend NAME      auto (default), egl, egl-device,\n"
     "                          egl-surfaceless, osmesa, cpu (the double-\n"
     "                          precision reference renderer, no GL needed)\n"
@@ -64,10 +70,11 @@ static const char usage[] =
     "\n"
     "Exit status: 0 success, 1 bad usage, 2 bad surface file or equation,\n"
     "3 rendering failed (no GL back end, GL or shader error), 4 an output\n"
-    "file could not be written. Outputs are written whole or not at all.\n";
+    "file could not be written. Outputs are written whole or not at all; a\n"
+    "sweep that fails removes the frames it has written.\n";
 
 enum { O_TILES = CLI_OPT_FREE, O_SLABS, O_NOAA, O_DEPTH, O_CAM, O_GLSL,
-       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND };
+       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND, O_SWEEP };
 
 typedef struct options {
     cli_scene_opts sc;
@@ -76,6 +83,7 @@ typedef struct options {
     int cpu, exact, debug, stats, no_aa, tiles, slabs, mark_singular;
     int precond; /* an as_precondition */
     as_backend backend;
+    cli_sweep sweep; /* frames 0: one picture */
 } options;
 
 /* The program's own options; 0 or an exit status. */
@@ -110,6 +118,7 @@ static int own_option(int c, options *o)
                                 &o->mark_singular);
     }
     case O_SING_MAP: o->singular_map = optarg; return 0;
+    case O_SWEEP: return cli_parse_sweep(optarg, &o->sweep);
     case O_PRECOND: { /* in the order of as_precondition */
         static const char *const modes[] = {"auto", "on", "off"};
         return cli_parse_choice("--precondition", optarg, modes, 3,
@@ -118,6 +127,24 @@ static int own_option(int c, options *o)
     }
     assert(!"an option in longopts without a case");
     return EXIT_USAGE;
+}
+
+/* A sweep writes one PNG per frame, named by the -o pattern, and no other
+ * output. */
+static int check_sweep_args(const options *o)
+{
+    static const char *const opt[4] = {"--depth", "--camera-json",
+                                       "--status-map", "--singular-map"};
+    const char *path[4] = {o->depth, o->camera_json, o->status_map,
+                           o->singular_map};
+    if (!o->output)
+        return cli_fail(EXIT_USAGE, "--sweep needs -o with a frame number "
+                        "(-o frame%%02d.png)");
+    for (int i = 0; i < 4; i++)
+        if (path[i])
+            return cli_fail(EXIT_USAGE, "%s: not with --sweep (a sweep "
+                            "writes only the PNGs of -o)", opt[i]);
+    return cli_check_pattern("-o", o->output);
 }
 
 static int parse_args(int argc, char **argv, options *o)
@@ -138,6 +165,7 @@ static int parse_args(int argc, char **argv, options *o)
         {"singularities", required_argument, 0, O_SING},
         {"singular-map", required_argument, 0, O_SING_MAP},
         {"precondition", required_argument, 0, O_PRECOND},
+        {"sweep", required_argument, 0, O_SWEEP},
         {0, 0, 0, 0}};
     int c, r;
     opterr = 0;
@@ -152,7 +180,7 @@ static int parse_args(int argc, char **argv, options *o)
         return r;
     if (o->status_map && !o->exact)
         return cli_fail(EXIT_USAGE, "--status-map needs --backend exact");
-    return 0;
+    return o->sweep.frames ? check_sweep_args(o) : 0;
 }
 
 static int check_distinct(const options *o);
@@ -178,6 +206,22 @@ static int same_file(const char *a, const char *b)
         return 1;
     return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev &&
            sa.st_ino == sb.st_ino;
+}
+
+/* Before any work: the file of every frame of a sweep can be written, and
+ * none is the surface file. */
+static int check_frame_outputs(const options *o)
+{
+    char name[4096];
+    for (int k = 0; k < o->sweep.frames; k++) {
+        int rc = cli_frame_name(o->output, k, name, sizeof name);
+        if (!rc && o->sc.input && same_file(name, o->sc.input))
+            rc = cli_fail(EXIT_USAGE, "-o %s would overwrite the surface "
+                          "file", name);
+        if (rc || (rc = cli_check_writable("-o", name)))
+            return rc;
+    }
+    return 0;
 }
 
 /* No output may replace the surface file or another output. */
@@ -267,12 +311,16 @@ static double now_ms(void)
 
 /* The start of each phase, printed with --stats: wall time, and the CPU
  * time of all threads (on a busy machine the steadier figure). */
-enum { PH_SCENE, PH_CONTEXT, PH_DRAW, PH_READ, PH_TEARDOWN, PH_WRITE,
-       PH_END, NPHASES };
+enum { PH_SCENE, PH_CONTEXT, PH_DRAW, PH_READ, PH_WRITE, PH_FRAMES,
+       PH_TEARDOWN, PH_END, NPHASES };
 static double phase_at[NPHASES], phase_cpu[NPHASES];
+/* 0 while the later frames of a sweep are drawn (phases: the first's). */
+static int phases_on = 1;
 
 static void phase(int i)
 {
+    if (!phases_on)
+        return;
     phase_at[i] = now_ms();
     phase_cpu[i] = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID);
 }
@@ -300,6 +348,7 @@ static int render_exact(const options *o, const as_scene *s, image *img)
     size_t n = (size_t)img->w * img->h;
     float *normal = malloc(n * 3 * sizeof *normal);
     double *w = malloc(n * sizeof *w);
+    free(img->status); /* the last frame's, in a sweep */
     img->status = malloc(n);
     as_exact_stats st;
     as_status rs;
@@ -372,15 +421,20 @@ static void warn_precision(const options *o, const as_render_stats *st)
                  "drawn as misses", st->nonfinite_pixels);
 }
 
-static int render_gpu(const options *o, const as_scene *s, image *img)
+/* The GL renderer, made once for every frame. */
+static int gpu_create(const options *o, as_renderer **r)
 {
     as_renderer_desc desc = {.backend = o->backend, .glsl_dir = o->glsl_dir,
                              .debug = o->debug};
-    as_renderer *r;
     phase(PH_CONTEXT);
-    if (as_renderer_create(&desc, &r) != AS_OK)
+    if (as_renderer_create(&desc, r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
-    phase(PH_DRAW);
+    return 0;
+}
+
+static int render_gpu(const options *o, const as_scene *s, image *img,
+                      as_renderer *r)
+{
     as_render_opts ro = {.precision = o->sc.precision, .method = o->sc.method,
                          .tiles = o->tiles, .slabs = o->slabs,
                          .no_antialias = o->no_aa,
@@ -401,9 +455,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
     if (rs != AS_OK) {
         int code = rs == AS_ERR_LIMIT || rs == AS_ERR_ARG ? EXIT_USAGE
                                                           : EXIT_RENDER;
-        cli_fail(code, "%s", as_error_message());
-        as_renderer_destroy(r);
-        return code;
+        return cli_fail(code, "%s", as_error_message());
     }
     img->fr = *as_renderer_frustum(r);
     warn_precision(o, &st);
@@ -424,8 +476,6 @@ static int render_gpu(const options *o, const as_scene *s, image *img)
                 st.uncertain_pixels, st.retraced_pixels, st.ball_pixels,
                 st.t_retrace_ms,
                 st.aa_pixels);
-    phase(PH_TEARDOWN);
-    as_renderer_destroy(r);
     return 0;
 }
 
@@ -466,20 +516,122 @@ static int write_outputs(const options *o, const as_scene *s, image *img)
     return 0;
 }
 
+/* Each phase that took place, up to the next one that did. */
 static void print_phases(void)
 {
     static const char *const names[PH_END] = {
         "options and scene", "GL context", "draw", "read-back",
-        "GL teardown", "output files"};
+        "output files", "later frames", "GL teardown"};
     fprintf(stderr, "phases (ms, wall/CPU): before main -/%.1f,",
             phase_cpu[PH_SCENE]);
-    for (int i = 0; i < PH_END; i++)
-        if (phase_at[i + 1] > 0 && phase_at[i] > 0)
+    for (int i = 0; i < PH_END; i++) {
+        int j = i + 1;
+        while (j < PH_END && phase_at[j] <= 0)
+            j++;
+        if (phase_at[i] > 0)
             fprintf(stderr, " %s %.1f/%.1f,", names[i],
-                    phase_at[i + 1] - phase_at[i],
-                    phase_cpu[i + 1] - phase_cpu[i]);
+                    phase_at[j] - phase_at[i], phase_cpu[j] - phase_cpu[i]);
+    }
     fprintf(stderr, " total in main %.1f/%.1f\n", phase_at[PH_END],
             phase_cpu[PH_END] - phase_cpu[PH_SCENE]);
+}
+
+/* One picture drawn (by r on the GPU, else on the CPU) and written. */
+static int draw_frame(const options *o, const as_scene *s, image *img,
+                      as_renderer *r)
+{
+    phase(PH_DRAW);
+    int rc = o->exact ? render_exact(o, s, img)
+             : o->cpu ? render_cpu(o, s, img)
+                      : render_gpu(o, s, img, r);
+    if (!rc && img->singular && (o->exact || o->cpu))
+        rc = singular_cpu(o, s, img);
+    if (!rc && img->singular && o->stats)
+        fprintf(stderr, "%d pixels flagged singular\n", img->nsingular);
+    phase(PH_WRITE);
+    return rc ? rc : write_outputs(o, s, img);
+}
+
+/* Frame k of the sweep: the parameters set, the picture drawn into the
+ * frame's file; its wall time in *ms. */
+static int sweep_frame(const options *o, as_scene *s, image *img,
+                       as_renderer *r, int k, double *ms)
+{
+    double t0 = now_ms();
+    options fo = *o;
+    char name[4096];
+    int rc = 0;
+    if (k > 0 && ((rc = cli_sweep_frame(&o->sweep, k, s)) ||
+                  (rc = check_scene(o, s, img->w, img->h))))
+        return rc;
+    if ((rc = cli_frame_name(o->output, k, name, sizeof name)))
+        return rc;
+    fo.output = name;
+    if ((rc = draw_frame(&fo, s, img, r)))
+        return rc;
+    *ms = now_ms() - t0;
+    if (o->stats) {
+        fprintf(stderr, "frame %d:", k);
+        for (int i = 0; i < o->sweep.n; i++) {
+            char v[32];
+            cli_format_double(cli_sweep_value(&o->sweep, i, k), v);
+            fprintf(stderr, " %s=%s", o->sweep.p[i].name, v);
+        }
+        fprintf(stderr, ", %s, %.1f ms\n", name, *ms);
+    }
+    return 0;
+}
+
+/* The summary of --stats: the first frame (programs loaded or built) and
+ * the later ones (the same programs, new coefficients). */
+static void print_sweep_stats(double *ms, int n)
+{
+    double total = 0, first = ms[0];
+    for (int k = 0; k < n; k++)
+        total += ms[k];
+    fprintf(stderr, "sweep: %d frames in %.1f ms; first frame %.1f ms", n,
+            total, first);
+    if (n > 1) {
+        double lo = ms[1], hi = ms[1];
+        for (int k = 2; k < n; k++) {
+            lo = ms[k] < lo ? ms[k] : lo;
+            hi = ms[k] > hi ? ms[k] : hi;
+        }
+        fprintf(stderr, ", later frames median %.1f ms (%.1f to %.1f)",
+                cli_median(ms + 1, n - 1), lo, hi);
+    }
+    fputc('\n', stderr);
+}
+
+/* Every frame of the sweep, one renderer for all (the programs built or
+ * loaded once, only the coefficients change). All or nothing: on a
+ * failure the frames already written by this run are removed. */
+static int run_sweep(const options *o, as_scene *s, image *img,
+                     as_renderer *r)
+{
+    int n = o->sweep.frames, k = 0, rc = 0;
+    double *ms = malloc((size_t)n * sizeof *ms);
+    if (!ms)
+        return cli_fail(EXIT_RENDER, "out of memory");
+    for (; k < n && !rc; k++) {
+        if (k == 1) {
+            phase(PH_FRAMES);
+            phases_on = 0;
+        }
+        rc = sweep_frame(o, s, img, r, k, &ms[k]);
+    }
+    if (rc) {
+        char name[4096];
+        for (int j = 0; j < k - 1; j++)
+            if (cli_frame_name(o->output, j, name, sizeof name) == 0)
+                unlink(name);
+        if (k > 1)
+            cli_warn("removed the %d frames written before frame %d", k - 1,
+                     k - 1);
+    } else if (o->stats)
+        print_sweep_stats(ms, n);
+    free(ms);
+    return rc;
 }
 
 int main(int argc, char **argv)
@@ -492,8 +644,11 @@ int main(int argc, char **argv)
     int rc = parse_args(argc, argv, &o);
     if (rc)
         return rc;
+    o.sc.sweep = &o.sweep;
+    if (o.sweep.frames && (rc = check_frame_outputs(&o)))
+        return rc;
     if ((rc = check_distinct(&o)) ||
-        (rc = cli_check_writable("-o", o.output)) ||
+        (!o.sweep.frames && (rc = cli_check_writable("-o", o.output))) ||
         (rc = cli_check_writable("--depth", o.depth)) ||
         (rc = cli_check_writable("--camera-json", o.camera_json)) ||
         (rc = cli_check_writable("--status-map", o.status_map)) ||
@@ -517,21 +672,21 @@ int main(int argc, char **argv)
     img.depth = malloc((size_t)img.w * img.h * sizeof *img.depth);
     if (o.mark_singular || o.singular_map)
         img.singular = malloc((size_t)img.w * img.h);
+    as_renderer *r = NULL;
     if (!img.rgba || !img.depth ||
         (!img.singular && (o.mark_singular || o.singular_map)))
         rc = cli_fail(EXIT_RENDER, "out of memory for a %dx%d image", img.w,
                   img.h);
-    else
-        rc = o.exact ? render_exact(&o, &s, &img)
-             : o.cpu ? render_cpu(&o, &s, &img)
-                     : render_gpu(&o, &s, &img);
-    if (!rc && img.singular && (o.exact || o.cpu))
-        rc = singular_cpu(&o, &s, &img);
-    if (!rc && img.singular && o.stats)
-        fprintf(stderr, "%d pixels flagged singular\n", img.nsingular);
-    phase(PH_WRITE);
+    else if (!o.cpu && !o.exact)
+        rc = gpu_create(&o, &r);
     if (!rc)
-        rc = write_outputs(&o, &s, &img);
+        rc = o.sweep.frames ? run_sweep(&o, &s, &img, r)
+                            : draw_frame(&o, &s, &img, r);
+    if (r) {
+        phases_on = 1;
+        phase(PH_TEARDOWN);
+        as_renderer_destroy(r);
+    }
     free(img.rgba);
     free(img.depth);
     free(img.status);
