@@ -620,14 +620,15 @@ static int run_sweep(const options *o, as_scene *s, image *img,
         }
         rc = sweep_frame(o, s, img, r, k, &ms[k]);
     }
+    phases_on = 1;
     if (rc) {
         char name[4096];
         for (int j = 0; j < k - 1; j++)
             if (cli_frame_name(o->output, j, name, sizeof name) == 0)
                 unlink(name);
         if (k > 1)
-            cli_warn("removed the %d frames written before frame %d", k - 1,
-                     k - 1);
+            cli_warn("removed the frames written before frame %d (%s)",
+                     k - 1, "a sweep is written whole or not at all");
     } else if (o->stats)
         print_sweep_stats(ms, n);
     free(ms);
@@ -683,7 +684,6 @@ int main(int argc, char **argv)
         rc = o.sweep.frames ? run_sweep(&o, &s, &img, r)
                             : draw_frame(&o, &s, &img, r);
     if (r) {
-        phases_on = 1;
         phase(PH_TEARDOWN);
         as_renderer_destroy(r);
     }
