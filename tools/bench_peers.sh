@@ -47,15 +47,46 @@ surf_script() {
     echo "filename = \"$3\"; color_file_format = ppm; save_color_image;"
 }
 
+# The Kummer sweep as ONE surf script (surf's language loops with "if (...)
+# goto LABEL;", its only loop; a declaration inside the loop would end it,
+# so the doubles are declared before the label): antialiasing $1, frame k
+# saved to $2 with k in two digits (itostrn), mu = 1 + 0.54 k / 9 as in
+# our --sweep mu=1:1.54:10.
+surf_loop_script() {
+    sed -e "s/^antialiasing *= *[0-9]*;/antialiasing = $1;/" \
+        -e '/^double mu = /,$d' "$scenes/kummer_sweep.pic"
+    sed -n '/^double mu = /,/^draw_surface;/p' "$scenes/kummer_sweep.pic" |
+        awk -v out="$2" '
+        /^double [A-Za-z0-9_]* = / { decl = decl "double " $2 ";\n"
+            sub(/^double /, "") }
+        /^mu = / { $0 = "mu = 1.0 + (1.54 - 1.0)*frame/9;" }
+        /^draw_surface;/ { $0 = "clear_screen;\ndraw_surface;" }
+        { body = body $0 "\n" }
+        END { printf "%sint frame = 0;\nloop:\n%s", decl, body
+            printf "filename = \"%s\" + itostrn(2, frame) + \".ppm\";\n", out
+            print "color_file_format = ppm; save_color_image;"
+            print "frame = frame + 1;\nif (frame < 10) goto loop;" }'
+}
+
 # The size a scene's surface file asks for (one number: square images).
 size_of() { awk '$1 == "size:" { print $2 }' "$scenes/$1.surf"; }
 
 # The 10 frames of a sweep, or the one frame of a still scene, as one
-# command: "frames SCENE PROGRAM AA".
+# command: "frames SCENE PROGRAM AA". kummer_sweep: algsurf-render draws
+# the 10 frames in one process (--sweep) and surf in one script (a loop);
+# jsurf, whose files cannot loop, runs 10 processes. kummer_sweep_procs:
+# 10 processes for every program (one frame each, --param mu=...).
 frames() {
     scene=$1; prog=$2; aa=$3
-    if [ "$scene" = kummer_sweep ]; then mus="1.00 1.06 1.12 1.18 1.24 1.30 1.36 1.42 1.48 1.54"
-    else mus=1.30; fi
+    mus=1.30
+    case $scene in kummer_sweep*)
+        mus="1.00 1.06 1.12 1.18 1.24 1.30 1.36 1.42 1.48 1.54"
+        if [ "$scene" = kummer_sweep ] && [ "$prog" != jsurf ]; then
+            sweep_once "$prog" "$aa"
+            return
+        fi
+        scene=kummer_sweep ;;
+    esac
     for mu in $mus; do
         case $prog in
         surf)
@@ -73,6 +104,20 @@ frames() {
                 "$tmp/jsurf.png" ;;
         esac
     done
+}
+
+# The kummer_sweep frames of program $1 (surf or ours) in one process.
+sweep_once() {
+    case $1 in
+    surf)
+        surf_loop_script "$2" "$tmp/surf" > "$tmp/s.pic"
+        surf-alggeo-nox -q "$tmp/s.pic" ;;
+    ours)
+        opt=
+        [ "$2" = 1 ] && opt=--no-aa
+        "$ours" "$scenes/kummer_sweep.surf" $opt --sweep mu=1:1.54:10 \
+            -o "$tmp/ours%02d.png" ;;
+    esac
 }
 
 self=$0
@@ -127,8 +172,10 @@ time_one() {
     t=$(measure "$1" "$2" "$3") || { bad=1; return; }
     i=-
     if [ "$3" = 1 ]; then
+        png=$tmp/ours.png # the last frame (mu = 1.54) of a sweep
+        [ "$1" = kummer_sweep ] && png=$tmp/ours09.png
         case $2 in
-        ours) i=$(check "$1" ours "$tmp/ours.png") ;;
+        ours) i=$(check "$1" ours "$png") ;;
         jsurf) i=$(check "$1" jsurf "$tmp/jsurf.png") ;;
         esac
     fi
@@ -137,15 +184,16 @@ time_one() {
     echo "$1,$2,$3,$4,$5,$6" >> "$out/peers.csv"
 }
 
-for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel kummer_sweep}; do
+for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel kummer_sweep kummer_sweep_procs}; do
     if [ "$have_surf" = 1 ]; then
         # surf first: its picture is the reference for the IoU
         time_one "$scene" surf 1 "surf" "off (1)"
+        [ "$scene" = kummer_sweep ] && cp "$tmp/surf09.ppm" "$tmp/surf.ppm"
         cp "$tmp/surf.ppm" "$tmp/ref.ppm"
     fi
     cp "$tmp/ref.ppm" "$tmp/surf.ppm" 2> /dev/null || true
     time_one "$scene" ours 1 "algsurf-render" "off"
-    if [ "$have_jsurf" = 1 ] && [ -f "$scenes/$scene.jsurf" ]; then
+    if [ "$have_jsurf" = 1 ] && [ -f "$scenes/${scene%_procs}.jsurf" ]; then
         cp "$tmp/ref.ppm" "$tmp/surf.ppm" 2> /dev/null || true
         time_one "$scene" jsurf 1 "jsurf" "-q 1"
     fi
@@ -155,7 +203,7 @@ for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel
         time_one "$scene" surf "$surf_aa" "surf" "on ($surf_aa)"
     fi
     time_one "$scene" ours 0 "algsurf-render" "silhouettes"
-    if [ "$have_jsurf" = 1 ] && [ -f "$scenes/$scene.jsurf" ]; then
+    if [ "$have_jsurf" = 1 ] && [ -f "$scenes/${scene%_procs}.jsurf" ]; then
         time_one "$scene" jsurf 2 "jsurf" "-q 2"
     fi
 done

@@ -347,16 +347,22 @@ int cli_scene_operands(int argc, char **argv, cli_scene_opts *o)
     return 0;
 }
 
+/* 1 if `s` has a parameter `name` that its equation never reads. */
+static int param_unused(const as_scene *s, const char *name)
+{
+    for (int j = 0; j < s->nparams; j++)
+        if (strcmp(name, s->params[j].name) == 0)
+            return !as_equation_uses_param(s->eq, j);
+    return 0;
+}
+
 /* A --param that the equation never reads is most likely a typo. */
 static void warn_unused_params(const cli_scene_opts *o, const as_scene *s)
 {
     for (int i = 0; i < o->nparams; i++)
-        for (int j = 0; j < s->nparams; j++)
-            if (strcmp(o->params[i].name, s->params[j].name) == 0 &&
-                !as_equation_uses_param(s->eq, j))
-                cli_warn("warning: --param %s: the equation has no "
-                         "parameter '%s'", o->params[i].name,
-                         o->params[i].name);
+        if (param_unused(s, o->params[i].name))
+            cli_warn("warning: --param %s: the equation has no parameter "
+                     "'%s'", o->params[i].name, o->params[i].name);
 }
 
 /* A swept parameter set by --param too is a mistake. */
@@ -375,12 +381,9 @@ static int sweep_params_known(const cli_scene_opts *o)
 static int sweep_params_used(const cli_sweep *sw, const as_scene *s)
 {
     for (int i = 0; i < sw->n; i++)
-        for (int j = 0; j < s->nparams; j++)
-            if (strcmp(sw->p[i].name, s->params[j].name) == 0 &&
-                !as_equation_uses_param(s->eq, j))
-                return cli_fail(EXIT_USAGE, "--sweep %s: the equation has no "
-                                "parameter '%s'", sw->p[i].name,
-                                sw->p[i].name);
+        if (param_unused(s, sw->p[i].name))
+            return cli_fail(EXIT_USAGE, "--sweep %s: the equation has no "
+                            "parameter '%s'", sw->p[i].name, sw->p[i].name);
     return 0;
 }
 
