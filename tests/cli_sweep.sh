@@ -13,7 +13,8 @@ trap 'rm -rf "$tmp"' EXIT
 failed=0
 bad() { echo "cli_sweep: FAIL $*"; failed=1; }
 
-# sweep LABEL WANT "SPECS" ARGS...: a sweep (--sweep of each of SPECS)
+# sweep LABEL WANT "SPECS" ARGS...: a sweep (--sweep of each of SPECS,
+# --turn of one turn=FROM:TO:N)
 # with --stats into $tmp/LABEL/f%d.png, then each frame again as its own
 # run of ARGS with the values --stats printed; WANT is the list of the
 # first parameter's values it must print, or -.
@@ -22,7 +23,12 @@ sweep() {
     shift 3
     mkdir -p "$tmp/$label"
     sw=""
-    for s in $specs; do sw="$sw --sweep $s"; done
+    for s in $specs; do
+        case $s in
+        turn=*) sw="$sw --turn ${s#turn=}" ;;
+        *) sw="$sw --sweep $s" ;;
+        esac
+    done
     # shellcheck disable=SC2086
     if ! "$render" "$@" $sw --stats -o "$tmp/$label/f%d.png" \
             2> "$tmp/$label/err"; then
@@ -41,7 +47,12 @@ sweep() {
         k=${k%:}
         params=$(echo "$rest" | sed 's/,.*//')
         opts=""
-        for p in $params; do opts="$opts --param $p"; done
+        for p in $params; do
+            case $p in
+            turn=*) opts="$opts --turn ${p#turn=}" ;;
+            *) opts="$opts --param $p" ;;
+            esac
+        done
         # shellcheck disable=SC2086
         "$render" "$@" $opts -o "$tmp/$label/one$k.png" 2> /dev/null ||
             { bad "$label: frame $k alone failed"; continue; }
@@ -59,10 +70,19 @@ sweep cpu "1 1.25 1.5" mu=1:1.5:3 "$kummer" -b cpu --size 48x40
 sweep cpu-inexact - mu=1.7:1.1:4 "$kummer" -b cpu --size 40x40
 sweep cpu-two "1 1.25 1.5" "r=1:1.5:3 a=1:0:3" \
     -e 'x^2 + y^2 + z^2 - r^2 + a*x*y*z' -b cpu --size 40x40
+# a turn (with a parameter), and its frame at 0 degrees is the plain picture
+sweep cpu-turn "1 1.25 1.5" "mu=1:1.5:3 turn=0:90:3" "$kummer" -b cpu \
+    --size 40x40
+"$render" "$kummer" -b cpu --size 40x40 --param mu=1 -o "$tmp/plain.png" &&
+    cmp -s "$tmp/plain.png" "$tmp/cpu-turn/f0.png" ||
+    bad "cpu-turn: the frame turned by 0 degrees is not the plain picture"
+cmp -s "$tmp/cpu-turn/f1.png" "$tmp/cpu-turn/f0.png" &&
+    bad "cpu-turn: the turned frame is the plain picture"
 if "$render" -e 'x^2 + y^2 + z^2 - 1' --size 8x8 -o "$tmp/gl.png" \
         2> /dev/null; then
     sweep gl "1 1.25 1.5" mu=1:1.5:3 "$kummer" --size 96x80
     sweep gl-noaa - mu=1.1:1.6:5 "$kummer" --size 64x64 --no-aa
+    sweep gl-turn - turn=-30:330:4 "$kummer" --size 64x64
     # the later frames use the first frame's programs
     sed -n 's/.*compile [0-9.]* ms (\([0-9]*\) programs from the cache, \([0-9]*\) built).*/\1 \2/p' \
         "$tmp/gl-noaa/err" | tail -n +2 | grep -v '^0 0$' > "$tmp/progs"

@@ -118,12 +118,14 @@ int cli_parse_param(const char *s, as_param *params, int *n)
     return 0;
 }
 
-/* "--sweep:1:COL: what", then the argument and a caret under COL (1-based),
+/* "OPT:1:COL: what", then the argument and a caret under COL (1-based),
  * as the equation's parse errors are shown. */
-static int sweep_fail(const char *s, const char *at, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
+static int range_fail(const char *opt, const char *s, const char *at,
+                      const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
 
-static int sweep_fail(const char *s, const char *at, const char *fmt, ...)
+static int range_fail(const char *opt, const char *s, const char *at,
+                      const char *fmt, ...)
 {
     char msg[256];
     va_list ap;
@@ -132,62 +134,80 @@ static int sweep_fail(const char *s, const char *at, const char *fmt, ...)
     va_end(ap);
     int col = (int)(at - s);
     if (col > 160) /* a long argument: the message alone */
-        return cli_fail(EXIT_USAGE, "--sweep:1:%d: %s", col + 1, msg);
-    return cli_fail(EXIT_USAGE, "--sweep:1:%d: %s\n    %s\n    %*s^",
+        return cli_fail(EXIT_USAGE, "%s:1:%d: %s", opt, col + 1, msg);
+    return cli_fail(EXIT_USAGE, "%s:1:%d: %s\n    %s\n    %*s^", opt,
                     col + 1, msg, s, col, "");
 }
 
-/* The number in s[from, to) of sweep argument `s`, finite; 0 or EXIT_USAGE. */
-static int sweep_number(const char *s, const char *from, const char *to,
-                        double *v)
+/* The number in s[from, to) of argument `s` of option `opt`, finite; 0 or
+ * EXIT_USAGE. */
+static int range_number(const char *opt, const char *s, const char *from,
+                        const char *to, double *v)
 {
     char buf[64], *end;
     int len = (int)(to - from);
     if (len == 0)
-        return sweep_fail(s, from, "a number is missing");
+        return range_fail(opt, s, from, "a number is missing");
     if (len >= (int)sizeof buf || isspace((unsigned char)*from))
-        return sweep_fail(s, from, "'%.*s' is not a number", len, from);
+        return range_fail(opt, s, from, "'%.*s' is not a number", len, from);
     memcpy(buf, from, (size_t)len);
     buf[len] = '\0';
     *v = strtod(buf, &end);
     if (end == buf || *end)
-        return sweep_fail(s, from, "'%s' is not a number", buf);
+        return range_fail(opt, s, from, "'%s' is not a number", buf);
     if (!isfinite(*v))
-        return sweep_fail(s, from, "'%s' is not a finite number", buf);
+        return range_fail(opt, s, from, "'%s' is not a finite number", buf);
+    return 0;
+}
+
+/* FROM:TO:FRAMES at `at` in argument `s` of option `opt`, its frame count
+ * the same as the sweep's other ranges; 0 or EXIT_USAGE. */
+static int parse_range(const char *opt, const char *s, const char *at,
+                       const cli_sweep *sw, double *from, double *to,
+                       int *frames)
+{
+    const char *c1 = strchr(at, ':');
+    const char *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
+    int r;
+    if (!c2)
+        return cli_fail(EXIT_USAGE, "%s wants %sFROM:TO:FRAMES (%s), not "
+                        "'%s'", opt, at == s ? "" : "NAME=",
+                        at == s ? "0:360:36" : "mu=1:1.5:10", s);
+    if ((r = range_number(opt, s, at, c1, from)) ||
+        (r = range_number(opt, s, c1 + 1, c2, to)))
+        return r;
+    char *end;
+    long n = 0;
+    if (!parse_digits(c2 + 1, &n, &end) || *end || n < 1 ||
+        n > CLI_MAX_FRAMES)
+        return range_fail(opt, s, c2 + 1, "the number of frames must be "
+                          "1..%d, not '%s'", CLI_MAX_FRAMES, c2 + 1);
+    if (sw->frames && n != sw->frames)
+        return cli_fail(EXIT_USAGE, "%s %s: %ld frames, but the other ranges "
+                        "have %d (all of them move together)", opt, s, n,
+                        sw->frames);
+    *frames = (int)n;
     return 0;
 }
 
 int cli_parse_sweep(const char *s, cli_sweep *sw)
 {
     const char *eq = strchr(s, '=');
-    const char *c1 = eq ? strchr(eq + 1, ':') : NULL;
-    const char *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
-    if (!eq || eq == s || !c2)
+    if (!eq || eq == s)
         return cli_fail(EXIT_USAGE, "--sweep wants NAME=FROM:TO:FRAMES "
                         "(mu=1:1.5:10), not '%s'", s);
     if (eq - s >= AS_MAX_NAME)
-        return sweep_fail(s, s, "the parameter name must have 1 to %d "
-                          "characters", AS_MAX_NAME - 1);
+        return range_fail("--sweep", s, s, "the parameter name must have 1 "
+                          "to %d characters", AS_MAX_NAME - 1);
     double from, to;
-    int r;
-    if ((r = sweep_number(s, eq + 1, c1, &from)) ||
-        (r = sweep_number(s, c1 + 1, c2, &to)))
+    int frames, r;
+    if ((r = parse_range("--sweep", s, eq + 1, sw, &from, &to, &frames)))
         return r;
-    char *end;
-    long frames = 0;
-    if (!parse_digits(c2 + 1, &frames, &end) || *end || frames < 1 ||
-        frames > CLI_MAX_FRAMES)
-        return sweep_fail(s, c2 + 1, "the number of frames must be 1..%d, "
-                          "not '%s'", CLI_MAX_FRAMES, c2 + 1);
     for (int i = 0; i < sw->n; i++)
         if (strlen(sw->p[i].name) == (size_t)(eq - s) &&
             strncmp(sw->p[i].name, s, (size_t)(eq - s)) == 0)
             return cli_fail(EXIT_USAGE, "--sweep %s: the parameter '%s' is "
                             "swept twice", s, sw->p[i].name);
-    if (sw->frames && frames != sw->frames)
-        return cli_fail(EXIT_USAGE, "--sweep %s: %ld frames, but the other "
-                        "--sweep has %d (all parameters move together)", s,
-                        frames, sw->frames);
     if (sw->n == AS_MAX_PARAMS)
         return cli_fail(EXIT_USAGE, "too many --sweep (limit %d)",
                         AS_MAX_PARAMS);
@@ -195,22 +215,70 @@ int cli_parse_sweep(const char *s, cli_sweep *sw)
     sw->p[sw->n].name[eq - s] = '\0';
     sw->p[sw->n].from = from;
     sw->p[sw->n++].to = to;
-    sw->frames = (int)frames;
+    sw->frames = frames;
     return 0;
+}
+
+int cli_parse_turn(const char *s, cli_sweep *sw)
+{
+    if (sw->turn)
+        return cli_fail(EXIT_USAGE, "--turn given twice");
+    sw->turn = 1;
+    if (!strchr(s, ':')) { /* one angle: a still picture */
+        int r = range_number("--turn", s, s, s + strlen(s), &sw->turn_from);
+        sw->turn_to = sw->turn_from;
+        return r;
+    }
+    return parse_range("--turn", s, s, sw, &sw->turn_from, &sw->turn_to,
+                       &sw->frames);
+}
+
+/* Frame k of `frames` between a and b, both ends exact. */
+static double frame_value(double a, double b, int k, int frames)
+{
+    if (frames < 2 || k == 0)
+        return a;
+    if (k == frames - 1)
+        return b;
+    return a + (b - a) * k / (frames - 1);
 }
 
 double cli_sweep_value(const cli_sweep *sw, int i, int k)
 {
-    double a = sw->p[i].from, b = sw->p[i].to;
-    if (sw->frames < 2 || k == 0)
-        return a;
-    if (k == sw->frames - 1)
-        return b; /* exactly the given end */
-    return a + (b - a) * k / (sw->frames - 1);
+    return frame_value(sw->p[i].from, sw->p[i].to, k, sw->frames);
+}
+
+double cli_sweep_turn(const cli_sweep *sw, int k)
+{
+    return frame_value(sw->turn_from, sw->turn_to, k, sw->frames);
+}
+
+void cli_turn_camera(const as_camera *base, double deg, as_camera *out)
+{
+    /* Rodrigues: the eye turns by -deg about the unit up through the
+     * target, so the surface seems to turn by +deg. */
+    double u[3], d[3], len = 0, a = -deg * (M_PI / 180);
+    for (int i = 0; i < 3; i++)
+        len += base->up[i] * base->up[i];
+    len = sqrt(len);
+    for (int i = 0; i < 3; i++) {
+        u[i] = base->up[i] / len;
+        d[i] = base->eye[i] - base->target[i];
+    }
+    double c = cos(a), s = sin(a), ud = u[0] * d[0] + u[1] * d[1] +
+                                        u[2] * d[2];
+    double x[3] = {u[1] * d[2] - u[2] * d[1], u[2] * d[0] - u[0] * d[2],
+                   u[0] * d[1] - u[1] * d[0]};
+    *out = *base;
+    for (int i = 0; i < 3; i++)
+        out->eye[i] = base->target[i] + d[i] * c + x[i] * s +
+                      u[i] * ud * (1 - c);
 }
 
 int cli_sweep_frame(const cli_sweep *sw, int k, as_scene *s)
 {
+    if (sw->n == 0) /* a turn alone: the equation stays */
+        return 0;
     for (int i = 0; i < sw->n; i++)
         if (as_scene_set_param(s, sw->p[i].name, cli_sweep_value(sw, i, k)) !=
             AS_OK)
@@ -400,7 +468,7 @@ int cli_load_scene(const cli_scene_opts *o, as_scene *s)
             AS_OK)
             return cli_fail(EXIT_USAGE, "--param: %s", as_error_message());
     int rc;
-    if (o->sweep && o->sweep->frames) {
+    if (o->sweep && o->sweep->n) {
         if ((rc = sweep_params_known(o)) ||
             (rc = cli_sweep_frame(o->sweep, 0, s)))
             return rc;

@@ -78,15 +78,25 @@ int cli_parse_param(const char *s, as_param *params, int *n);
  * (frames - 1), both ends included (one frame: FROM). */
 enum { CLI_MAX_FRAMES = 10000 };
 typedef struct cli_sweep {
-    int frames; /* 0: no sweep; else the same for every parameter */
+    int frames; /* 0: no sweep; else the same for every range */
     int n;
     struct { char name[AS_MAX_NAME]; double from, to; } p[AS_MAX_PARAMS];
+    int turn;                  /* 1: --turn given                      */
+    double turn_from, turn_to; /* degrees about the camera's up axis   */
 } cli_sweep;
 /* One --sweep argument added to `sw`; 0 or EXIT_USAGE (a bad field is
  * shown with its column, as a parse error is). */
 int cli_parse_sweep(const char *s, cli_sweep *sw);
-/* The value of swept parameter i in frame k. */
+/* --turn DEG (every frame, or the one picture, turned by DEG degrees) or
+ * --turn FROM:TO:FRAMES (a turn in frames); 0 or EXIT_USAGE. */
+int cli_parse_turn(const char *s, cli_sweep *sw);
+/* The value of swept parameter i in frame k, and the turn of frame k. */
 double cli_sweep_value(const cli_sweep *sw, int i, int k);
+double cli_sweep_turn(const cli_sweep *sw, int k);
+/* The camera `base` (defaults resolved) with the surface turned by `deg`
+ * degrees about the up direction through the target (the eye moves round
+ * the other way, a turntable). */
+void cli_turn_camera(const as_camera *base, double deg, as_camera *out);
 /* Set the swept parameters of `s` to frame k and compile; 0 or
  * EXIT_INPUT after a message naming the frame. */
 int cli_sweep_frame(const cli_sweep *sw, int k, as_scene *s);

@@ -32,6 +32,10 @@ static const char usage[] =
     "                          going from FROM to TO in equal steps (both\n"
     "                          ends included); repeatable, the parameters\n"
     "                          moving together (the same N for all)\n"
+    "      --turn FROM:TO:N    N frames (with --sweep: the same N) of the\n"
+    "                          surface turned from FROM to TO degrees about\n"
+    "                          the up direction through the target\n"
+    "      --turn DEG          the picture (every frame) turned by DEG\n"
     "  -b, --backend NAME      auto (default), egl, egl-device,\n"
     "                          egl-surfaceless, osmesa, cpu (the double-\n"
     "                          precision reference renderer, no GL needed)\n"
@@ -74,7 +78,8 @@ static const char usage[] =
     "sweep that fails removes the frames it has written.\n";
 
 enum { O_TILES = CLI_OPT_FREE, O_SLABS, O_NOAA, O_DEPTH, O_CAM, O_GLSL,
-       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND, O_SWEEP };
+       O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND, O_SWEEP,
+       O_TURN };
 
 typedef struct options {
     cli_scene_opts sc;
@@ -84,6 +89,7 @@ typedef struct options {
     int precond; /* an as_precondition */
     as_backend backend;
     cli_sweep sweep; /* frames 0: one picture */
+    as_camera turn_base; /* with --turn: the camera turned */
 } options;
 
 /* The program's own options; 0 or an exit status. */
@@ -119,6 +125,7 @@ static int own_option(int c, options *o)
     }
     case O_SING_MAP: o->singular_map = optarg; return 0;
     case O_SWEEP: return cli_parse_sweep(optarg, &o->sweep);
+    case O_TURN: return cli_parse_turn(optarg, &o->sweep);
     case O_PRECOND: { /* in the order of as_precondition */
         static const char *const modes[] = {"auto", "on", "off"};
         return cli_parse_choice("--precondition", optarg, modes, 3,
@@ -166,6 +173,7 @@ static int parse_args(int argc, char **argv, options *o)
         {"singular-map", required_argument, 0, O_SING_MAP},
         {"precondition", required_argument, 0, O_PRECOND},
         {"sweep", required_argument, 0, O_SWEEP},
+        {"turn", required_argument, 0, O_TURN},
         {0, 0, 0, 0}};
     int c, r;
     opterr = 0;
@@ -561,6 +569,9 @@ static int sweep_frame(const options *o, as_scene *s, image *img,
     options fo = *o;
     char name[4096];
     int rc = 0;
+    if (k > 0 && o->sweep.turn)
+        cli_turn_camera(&o->turn_base, cli_sweep_turn(&o->sweep, k),
+                        &s->camera);
     if (k > 0 && ((rc = cli_sweep_frame(&o->sweep, k, s)) ||
                   (rc = check_scene(o, s, img->w, img->h))))
         return rc;
@@ -576,6 +587,11 @@ static int sweep_frame(const options *o, as_scene *s, image *img,
             char v[32];
             cli_format_double(cli_sweep_value(&o->sweep, i, k), v);
             fprintf(stderr, " %s=%s", o->sweep.p[i].name, v);
+        }
+        if (o->sweep.turn) {
+            char v[32];
+            cli_format_double(cli_sweep_turn(&o->sweep, k), v);
+            fprintf(stderr, " turn=%s", v);
         }
         fprintf(stderr, ", %s, %.1f ms\n", name, *ms);
     }
@@ -662,6 +678,10 @@ int main(int argc, char **argv)
     }
     if (s.antialias == 1) /* the file says: no antialiasing */
         o.no_aa = 1;
+    if (o.sweep.turn) {
+        as_camera_resolve(&s.camera, &s.clip, &o.turn_base);
+        cli_turn_camera(&o.turn_base, cli_sweep_turn(&o.sweep, 0), &s.camera);
+    }
     image img = {0};
     img.w = o.sc.width ? o.sc.width : s.width ? s.width : 512;
     img.h = o.sc.width ? o.sc.height : s.height ? s.height : 512;
