@@ -11,6 +11,9 @@
 #   sh tools/bench_peers.sh [BUILD_DIR]    N=5 runs; SLOW=1 also times surf's
 #                                          antialiasing = 6 on chmutov_pn_16;
 #                                          SCENES="sextic decic" picks scenes
+# The Kummer sweep twice: kummer_sweep, 10 frames in one process (our
+# --sweep, surf's goto loop; jsurf cannot loop: 10 processes), and
+# kummer_sweep_procs, 10 processes of one frame each for every program.
 # Writes bench/out/peers.csv and bench/out/peers.md; exit 1 if a picture
 # does not match. Peers that are not installed are reported and skipped
 # (Debian packages surf-alggeo, jsurf-alggeo, default-jre-headless).
@@ -162,6 +165,11 @@ row() { printf '| %-14s | %-16s | %-11s | %7s | %7s | %6s |\n' "$@"; }
 {
 echo "Whole processes, median of $n runs after one untimed run; wall and"
 echo "CPU (user + system) seconds; IoU: mask agreement with surf's picture."
+echo "kummer_sweep: its 10 frames (mu = 1, 1.06 ... 1.54) in ONE process for"
+echo "algsurf-render (--sweep mu=1:1.54:10) and ONE script for surf (a goto"
+echo "loop, the only loop of its language); jsurf's files cannot loop, so its"
+echo "rows are 10 processes. kummer_sweep_procs: the same 10 frames as 10"
+echo "processes, one frame each, for every program. IoU: the last frame."
 echo
 row scene program "AA" "wall s" "CPU s" IoU
 row -------------- ---------------- ----------- ------- ------- ------

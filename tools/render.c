@@ -561,11 +561,11 @@ static int draw_frame(const options *o, const as_scene *s, image *img,
 }
 
 /* Frame k of the sweep: the parameters set, the picture drawn into the
- * frame's file; its wall time in *ms. */
+ * frame's file; its wall and CPU time in *wall and *cpu (ms). */
 static int sweep_frame(const options *o, as_scene *s, image *img,
-                       as_renderer *r, int k, double *ms)
+                       as_renderer *r, int k, double *wall, double *cpu)
 {
-    double t0 = now_ms();
+    double t0 = now_ms(), c0 = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID);
     options fo = *o;
     char name[4096];
     int rc = 0;
@@ -580,7 +580,8 @@ static int sweep_frame(const options *o, as_scene *s, image *img,
     fo.output = name;
     if ((rc = draw_frame(&fo, s, img, r)))
         return rc;
-    *ms = now_ms() - t0;
+    *wall = now_ms() - t0;
+    *cpu = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0;
     if (o->stats) {
         fprintf(stderr, "frame %d:", k);
         for (int i = 0; i < o->sweep.n; i++) {
@@ -593,29 +594,26 @@ static int sweep_frame(const options *o, as_scene *s, image *img,
             cli_format_double(cli_sweep_turn(&o->sweep, k), v);
             fprintf(stderr, " turn=%s", v);
         }
-        fprintf(stderr, ", %s, %.1f ms\n", name, *ms);
+        fprintf(stderr, ", %s, %.1f ms (CPU %.1f ms)\n", name, *wall, *cpu);
     }
     return 0;
 }
 
 /* The summary of --stats: the first frame (programs loaded or built) and
- * the later ones (the same programs, new coefficients). */
-static void print_sweep_stats(double *ms, int n)
+ * the median of the later ones (the same programs, new coefficients), in
+ * wall and CPU time (ms; sorts the later ones). */
+static void print_sweep_stats(double *wall, double *cpu, int n)
 {
-    double total = 0, first = ms[0];
-    for (int k = 0; k < n; k++)
-        total += ms[k];
-    fprintf(stderr, "sweep: %d frames in %.1f ms; first frame %.1f ms", n,
-            total, first);
-    if (n > 1) {
-        double lo = ms[1], hi = ms[1];
-        for (int k = 2; k < n; k++) {
-            lo = ms[k] < lo ? ms[k] : lo;
-            hi = ms[k] > hi ? ms[k] : hi;
-        }
-        fprintf(stderr, ", later frames median %.1f ms (%.1f to %.1f)",
-                cli_median(ms + 1, n - 1), lo, hi);
+    double tw = 0, tc = 0;
+    for (int k = 0; k < n; k++) {
+        tw += wall[k];
+        tc += cpu[k];
     }
+    fprintf(stderr, "sweep: %d frames in %.1f ms (CPU %.1f ms); first frame "
+            "%.1f ms (CPU %.1f)", n, tw, tc, wall[0], cpu[0]);
+    if (n > 1)
+        fprintf(stderr, ", later frames median %.1f ms (CPU %.1f)",
+                cli_median(wall + 1, n - 1), cli_median(cpu + 1, n - 1));
     fputc('\n', stderr);
 }
 
@@ -626,7 +624,7 @@ static int run_sweep(const options *o, as_scene *s, image *img,
                      as_renderer *r)
 {
     int n = o->sweep.frames, k = 0, rc = 0;
-    double *ms = malloc((size_t)n * sizeof *ms);
+    double *ms = malloc((size_t)n * 2 * sizeof *ms); /* wall, then CPU */
     if (!ms)
         return cli_fail(EXIT_RENDER, "out of memory");
     for (; k < n && !rc; k++) {
@@ -634,7 +632,7 @@ static int run_sweep(const options *o, as_scene *s, image *img,
             phase(PH_FRAMES);
             phases_on = 0;
         }
-        rc = sweep_frame(o, s, img, r, k, &ms[k]);
+        rc = sweep_frame(o, s, img, r, k, &ms[k], &ms[n + k]);
     }
     phases_on = 1;
     if (rc) {
@@ -646,7 +644,7 @@ static int run_sweep(const options *o, as_scene *s, image *img,
             cli_warn("removed the frames written before frame %d (%s)",
                      k - 1, "a sweep is written whole or not at all");
     } else if (o->stats)
-        print_sweep_stats(ms, n);
+        print_sweep_stats(ms, ms + n, n);
     free(ms);
     return rc;
 }
