@@ -145,11 +145,11 @@ static int check_sweep_args(const options *o)
     const char *path[4] = {o->depth, o->camera_json, o->status_map,
                            o->singular_map};
     if (!o->output)
-        return cli_fail(EXIT_USAGE, "--sweep needs -o with a frame number "
-                        "(-o frame%%02d.png)");
+        return cli_fail(EXIT_USAGE, "a sweep (--sweep, --turn FROM:TO:N) "
+                        "needs -o with a frame number (-o frame%%02d.png)");
     for (int i = 0; i < 4; i++)
         if (path[i])
-            return cli_fail(EXIT_USAGE, "%s: not with --sweep (a sweep "
+            return cli_fail(EXIT_USAGE, "%s: not in a sweep (a sweep "
                             "writes only the PNGs of -o)", opt[i]);
     return cli_check_pattern("-o", o->output);
 }
