@@ -13,6 +13,19 @@ trap 'rm -rf "$tmp"' EXIT
 failed=0
 bad() { echo "cli_sweep: FAIL $*"; failed=1; }
 
+# The options for words NAME=VALUE: --turn VALUE for turn=VALUE, else
+# OPT NAME=VALUE ("as_options OPT WORD...").
+as_options() {
+    opt=$1
+    shift
+    for w in "$@"; do
+        case $w in
+        turn=*) printf ' --turn %s' "${w#turn=}" ;;
+        *) printf ' %s %s' "$opt" "$w" ;;
+        esac
+    done
+}
+
 # sweep LABEL WANT "SPECS" ARGS...: a sweep (--sweep of each of SPECS,
 # --turn of one turn=FROM:TO:N)
 # with --stats into $tmp/LABEL/f%d.png, then each frame again as its own
@@ -22,13 +35,8 @@ sweep() {
     label=$1 want=$2 specs=$3
     shift 3
     mkdir -p "$tmp/$label"
-    sw=""
-    for s in $specs; do
-        case $s in
-        turn=*) sw="$sw --turn ${s#turn=}" ;;
-        *) sw="$sw --sweep $s" ;;
-        esac
-    done
+    # shellcheck disable=SC2086
+    sw=$(as_options --sweep $specs)
     # shellcheck disable=SC2086
     if ! "$render" "$@" $sw --stats -o "$tmp/$label/f%d.png" \
             2> "$tmp/$label/err"; then
@@ -46,13 +54,8 @@ sweep() {
     while read -r _ k rest; do
         k=${k%:}
         params=$(echo "$rest" | sed 's/,.*//')
-        opts=""
-        for p in $params; do
-            case $p in
-            turn=*) opts="$opts --turn ${p#turn=}" ;;
-            *) opts="$opts --param $p" ;;
-            esac
-        done
+        # shellcheck disable=SC2086
+        opts=$(as_options --param $params)
         # shellcheck disable=SC2086
         "$render" "$@" $opts -o "$tmp/$label/one$k.png" 2> /dev/null ||
             { bad "$label: frame $k alone failed"; continue; }
@@ -76,8 +79,9 @@ sweep cpu-turn "1 1.25 1.5" "mu=1:1.5:3 turn=0:90:3" "$kummer" -b cpu \
 "$render" "$kummer" -b cpu --size 40x40 --param mu=1 -o "$tmp/plain.png" &&
     cmp -s "$tmp/plain.png" "$tmp/cpu-turn/f0.png" ||
     bad "cpu-turn: the frame turned by 0 degrees is not the plain picture"
-cmp -s "$tmp/cpu-turn/f1.png" "$tmp/cpu-turn/f0.png" &&
-    bad "cpu-turn: the turned frame is the plain picture"
+"$render" "$kummer" -b cpu --size 40x40 --param mu=1.25 -o "$tmp/plain1.png" &&
+    ! cmp -s "$tmp/plain1.png" "$tmp/cpu-turn/f1.png" ||
+    bad "cpu-turn: the frame turned by 45 degrees is not turned"
 if "$render" -e 'x^2 + y^2 + z^2 - 1' --size 8x8 -o "$tmp/gl.png" \
         2> /dev/null; then
     sweep gl "1 1.25 1.5" mu=1:1.5:3 "$kummer" --size 96x80
