@@ -42,8 +42,9 @@ static int side(int n)
 static const GLenum target_fmt[3] = {GL_RGBA8, GL_R32F, GL_R32F};
 static const GLenum target_unit[3] = {AS_UNIT_COLOR_TEX, AS_UNIT_DEPTH_TEX,
                                       AS_UNIT_SING_TEX};
-static const GLenum table_unit[3] = {AS_UNIT_H_TEX, AS_UNIT_HU_TEX,
-                                     AS_UNIT_G_TEX};
+#define NTABLES 4
+static const GLenum table_unit[NTABLES] = {AS_UNIT_H_TEX, AS_UNIT_HU_TEX,
+                                           AS_UNIT_G_TEX, AS_UNIT_HA_TEX};
 
 typedef struct warm_objects {
     GLuint tex[3];           /* colour, depth, singularity measure */
@@ -71,7 +72,7 @@ static void bind_inputs(const as_gl *gl, const as_warm *w, warm_objects *o)
         gl->BindImageTexture(AS_UNIT_DEPTH_IMAGE, o->tex[1], 0, GL_FALSE, 0,
                              GL_WRITE_ONLY, GL_R32F);
     }
-    if (w->tables) { /* float: G, H and HU through buffer textures */
+    if (w->tables) { /* float: G, H, HU and HA through buffer textures */
         gl->GenBuffers(1, &o->table_buf);
         gl->BindBuffer(GL_TEXTURE_BUFFER, o->table_buf);
         gl->BufferData(GL_TEXTURE_BUFFER,
@@ -79,7 +80,7 @@ static void bind_inputs(const as_gl *gl, const as_warm *w, warm_objects *o)
                        GL_STATIC_DRAW);
         gl->BindBuffer(GL_TEXTURE_BUFFER, 0);
         gl->GenTextures(1, &o->table_tex);
-        for (int i = 0; i < 3; i++) {
+        for (int i = 0; i < NTABLES; i++) {
             gl->ActiveTexture(GL_TEXTURE0 + table_unit[i]);
             gl->BindTexture(GL_TEXTURE_BUFFER, o->table_tex);
             if (i == 0)
@@ -94,6 +95,8 @@ static void unbind_inputs(const as_gl *gl, warm_objects *o)
     for (int i = 0; i < 3; i++) {
         gl->ActiveTexture(GL_TEXTURE0 + target_unit[i]);
         gl->BindTexture(GL_TEXTURE_2D, 0);
+    }
+    for (int i = 0; i < NTABLES; i++) {
         gl->ActiveTexture(GL_TEXTURE0 + table_unit[i]);
         gl->BindTexture(GL_TEXTURE_BUFFER, 0);
     }

@@ -730,7 +730,7 @@ static void upload(as_gl *gl, GLenum target, GLuint buf, const void *data,
     upload_alloc(gl, target, buf, data, size, AS_MAX(size, 16));
 }
 
-/* A table the later passes read through a buffer texture (G, H, HU): its
+/* A table the later passes read through a buffer texture (G, H, HU, HA): its
  * storage sized so that llvmpipe compiles the same variants whatever the
  * plan's sizes, the ones the warm-up made (as__gl_table_bytes). */
 static void upload_table(as_gl *gl, GLuint buf, const void *data,
@@ -1270,7 +1270,7 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, as__gl_table_bytes(hsize));
         scratch(r, AS_BIND_HU, as__gl_table_bytes(hsize));
     }
-    scratch(r, AS_BIND_HA, hsize);
+    scratch(r, AS_BIND_HA, as__gl_table_bytes(hsize));
     if ((st = attach_tables(r, pl)) != AS_OK)
         return st;
     scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
