@@ -172,13 +172,47 @@ static int box_in_clip(const as_clip *clip, const double lo[3],
 #define AS_OCTREE_WORK_BUDGET 1e8
 #endif
 
-/* Bernstein forms in all, by degree: one costs about (d+1)^4
+/* Multiply-adds of a Bernstein form from f (as__cell_bernstein: the
+ * monomials are triangular, so only the last axis is full) and of a
+ * parent's eight children by subdivision (seven halvings of (d+1)^2
+ * lines of d (d+1) / 2 averages). */
+static double form_work(int d)
+{
+    return 1.25 * pow(d + 1.0, 4);
+}
+
+static double split_work(int d)
+{
+    return 3.5 * d * pow(d + 1.0, 3);
+}
+
+/* Bernstein forms from f in all, by degree: one costs about (d+1)^4
  * multiply-adds, so the budget keeps the octree to AS_OCTREE_WORK_BUDGET. */
 static int cell_budget(int d)
 {
     double per = pow(d + 1.0, 4);
     return (int)fmin(32768, fmax(512, AS_OCTREE_WORK_BUDGET / per));
 }
+
+/* Child ch (a bit per axis: the upper half) of the box blo..bhi. */
+static void child_box(const double *blo, const double *bhi, int ch,
+                      double lo[3], double hi[3])
+{
+    for (int i = 0; i < 3; i++) {
+        double mid = 0.5 * (blo[i] + bhi[i]);
+        lo[i] = (ch >> i & 1) ? mid : blo[i];
+        hi[i] = (ch >> i & 1) ? bhi[i] : mid;
+    }
+}
+
+/* Chunks of cells a claim takes: some per worker, so that the claims'
+ * cost stays small and the last ones still balance. */
+static size_t cell_chunk(size_t ncells, const as__pool *pool)
+{
+    return AS_MAX(1, ncells / (8 * (size_t)as__pool_threads(pool)));
+}
+
+/* ---- the octree from forms of each cell (degree 7 and up) ---- */
 
 /* f (as written, in double) at the 27 points of the parent box's 3x3x3
  * grid of corners and midpoints, v[gx + 3 gy + 9 gz], and at its eight
@@ -232,17 +266,6 @@ typedef struct level_job {
     size_t nwork;
 } level_job;
 
-/* Child ch (a bit per axis: the upper half) of the box blo..bhi. */
-static void child_box(const double *blo, const double *bhi, int ch,
-                      double lo[3], double hi[3])
-{
-    for (int i = 0; i < 3; i++) {
-        double mid = 0.5 * (blo[i] + bhi[i]);
-        lo[i] = (ch >> i & 1) ? mid : blo[i];
-        hi[i] = (ch >> i & 1) ? bhi[i] : mid;
-    }
-}
-
 /* First pass: per cell, the children that meet the clip region (keep)
  * and, of those, the ones whose sign samples do not show a crossing
  * (test): they need their Bernstein coefficients. */
@@ -294,13 +317,6 @@ static void level_bernstein(void *arg, int w, size_t begin, size_t end)
 /* Cells below which a level's sign samples stay on the caller's thread. */
 #define OCTREE_PARALLEL_CELLS 64
 
-/* Chunks of cells a claim takes: some per worker, so that the claims'
- * cost stays small and the last ones still balance. */
-static size_t cell_chunk(size_t ncells, const as__pool *pool)
-{
-    return AS_MAX(1, ncells / (8 * (size_t)as__pool_threads(pool)));
-}
-
 /* One level: every cell of j->cur split in eight, its children that meet
  * the clip region and cannot be shown empty into next, in order. Once the
  * budget of Bernstein forms is spent, the rest of the level's cells stay
@@ -338,55 +354,472 @@ static int octree_level(level_job *j, size_t ncur, int budget,
     return nnext;
 }
 
-as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
-                           int max_level, as__pool *pool, as_octree *o)
+/* The octree by forms of each cell from f: cur holds the root box, next
+ * room for as many; returns the level reached (cells: *cur, *ncur). */
+static as_status build_sampled(const as_equation *eq, const as_clip *clip,
+                               int max_level, as__pool *pool, double **cur,
+                               double **next, int *ncur, as_octree *o)
 {
-    const as_poly *p = &eq->poly;
-    memset(o, 0, sizeof *o);
-    as_clip clip;
-    as_clip_resolve(clip_in, &clip);
-    int d = p->deg;
-    if (clip.kind == AS_CLIP_NONE || d < 1)
-        return AS_OK; /* o->valid = 0: nothing to fit to */
-    int budget = cell_budget(d), workers = as__pool_threads(pool);
+    int d = eq->poly.deg, budget = cell_budget(d);
+    int workers = as__pool_threads(pool);
     size_t cap = AS_OCTREE_MAX_CELLS;
     size_t nwork = AS_MAX(as__cell_work_size(d),
                           as__program_work_size(&eq->prog));
-    double *cur = malloc(cap * 6 * sizeof *cur);
-    double *next = malloc(cap * 6 * sizeof *next);
     double *work = malloc((size_t)workers * (nwork + as__cube(d)) *
                           sizeof *work);
     uint8_t *flags = malloc(cap / 8 * 2);
-    if (!cur || !next || !work || !flags) {
-        free(cur);
-        free(next);
+    if (!work || !flags) {
         free(work);
         free(flags);
         return as__fail(AS_ERR_NOMEM, "out of memory for the octree");
     }
-    level_job j = {eq, &clip, cur, flags, flags + cap / 8, work, nwork};
-    int ncur = 1;
-    root_box(&clip, cur, cur + 3);
-    int level = 0;
+    level_job j = {eq, clip, *cur, flags, flags + cap / 8, work, nwork};
     /* Level by level: split every kept cell in eight, keep the children
      * that meet the clip region and cannot be shown empty. */
-    while (level < max_level && ncur > 0 && 8 * (size_t)ncur <= cap &&
+    while (o->level < max_level && *ncur > 0 && 8 * (size_t)*ncur <= cap &&
            o->evaluated < budget) {
-        j.cur = cur;
-        int nnext = octree_level(&j, (size_t)ncur, budget, &o->evaluated,
-                                 pool, next);
-        double *t = cur;
-        cur = next;
-        next = t;
-        ncur = nnext;
-        level++;
+        j.cur = *cur;
+        *ncur = octree_level(&j, (size_t)*ncur, budget, &o->evaluated, pool,
+                             *next);
+        double *t = *cur;
+        *cur = *next;
+        *next = t;
+        o->level++;
     }
-    free(next);
     free(work);
     free(flags);
+    return AS_OK;
+}
+
+/* ---- the octree by subdivision of the parents' forms (up to degree 6) ---- */
+
+/* The halves at s = 1/2 of nl lines of d + 1 consecutive coefficients,
+ * by de Casteljau in registers: lo and hi (either may be src) get the
+ * halves over [0, 1/2] and [1/2, 1]. */
+static void halve_lines(int d, size_t nl, const double *src, double *lo,
+                        double *hi)
+{
+    int n = d + 1;
+    for (size_t o = 0; o < nl; o++) {
+        double t[AS_MAX_DEGREE + 1];
+        double *l = lo + o * n, *h = hi + o * n;
+        memcpy(t, src + o * n, (size_t)n * sizeof *t);
+        l[0] = t[0];
+        h[d] = t[d];
+        for (int r = 1; r <= d; r++) {
+            for (int i = 0; i <= d - r; i++)
+                t[i] = 0.5 * (t[i] + t[i + 1]);
+            l[r] = t[0];
+            h[d - r] = t[d - r];
+        }
+    }
+}
+
+/* a[e] = (a[e] + b[e]) / 2 for e < m, two at a time (which the compiler
+ * turns into vector operations at -O2). */
+static void average_rows(double *restrict a, const double *restrict b,
+                         size_t m)
+{
+    size_t e = 0;
+    for (; e + 2 <= m; e += 2) {
+        double x0 = 0.5 * (a[e] + b[e]), x1 = 0.5 * (a[e + 1] + b[e + 1]);
+        a[e] = x0;
+        a[e + 1] = x1;
+    }
+    for (; e < m; e++)
+        a[e] = 0.5 * (a[e] + b[e]);
+}
+
+/* The same for a tensor of outer x (d + 1) x inner doubles along its
+ * middle axis (inner consecutive doubles per coefficient, so the averages
+ * run over whole rows or planes); lo may be src, hi may not; tmp holds
+ * (d + 1) inner. */
+static void halve_rows(int d, size_t outer, size_t inner, const double *src,
+                       double *lo, double *hi, double *tmp)
+{
+    size_t blk = (size_t)(d + 1) * inner, row = inner * sizeof *tmp;
+    for (size_t o = 0; o < outer; o++) {
+        double *l = lo + o * blk, *h = hi + o * blk;
+        memcpy(tmp, src + o * blk, blk * sizeof *tmp);
+        memcpy(l, tmp, row);
+        memcpy(h + d * inner, tmp + d * inner, row);
+        for (int r = 1; r <= d; r++) {
+            for (int i = 0; i <= d - r; i++)
+                average_rows(tmp + i * inner, tmp + (i + 1) * inner, inner);
+            memcpy(l + r * inner, tmp, row);
+            memcpy(h + (d - r) * inner, tmp + (d - r) * inner, row);
+        }
+    }
+}
+
+/* The eight children's forms kids[ch * (d+1)^3] of a cell's form b (child
+ * ch as in child_box: bit i the upper half along axis i): z, then y, then
+ * x halved. Each coefficient is reached by 3d averages of the parent's,
+ * each rounded once, so it is within 3 d u max |b| of the exact
+ * subdivision of b (u = DBL_EPSILON / 2; the caller allows twice that).
+ * tmp holds (d+1)^3. */
+static void split_form(int d, const double *b, double *kids, double *tmp)
+{
+    size_t n = (size_t)d + 1, n3 = n * n * n;
+    halve_lines(d, n * n, b, kids, kids + 4 * n3);
+    for (int c = 0; c < 8; c += 4)
+        halve_rows(d, n, n, kids + c * n3, kids + c * n3,
+                   kids + (c + 2) * n3, tmp);
+    for (int c = 0; c < 8; c += 2)
+        halve_rows(d, 1, n * n, kids + c * n3, kids + c * n3,
+                   kids + (c + 1) * n3, tmp);
+}
+
+/* The smallest and largest coefficient of a form, and their sum (NaN if
+ * any is), two at a time. */
+static void form_range(size_t n3, const double *b, double r[3])
+{
+    double lo0 = INFINITY, lo1 = INFINITY, hi0 = -INFINITY, hi1 = -INFINITY,
+           s0 = 0, s1 = 0;
+    size_t e = 0;
+    for (; e + 2 <= n3; e += 2) {
+        double x0 = b[e], x1 = b[e + 1];
+        lo0 = x0 < lo0 ? x0 : lo0;
+        lo1 = x1 < lo1 ? x1 : lo1;
+        hi0 = x0 > hi0 ? x0 : hi0;
+        hi1 = x1 > hi1 ? x1 : hi1;
+        s0 += x0;
+        s1 += x1;
+    }
+    for (; e < n3; e++) {
+        lo0 = b[e] < lo0 ? b[e] : lo0;
+        hi0 = b[e] > hi0 ? b[e] : hi0;
+        s0 += b[e];
+    }
+    r[0] = lo0 < lo1 ? lo0 : lo1;
+    r[1] = hi0 > hi1 ? hi0 : hi1;
+    r[2] = s0 + s1;
+}
+
+/* What a form within margin of the exact one says: FORM_EMPTY, one sign
+ * beyond the margin (no zero in the cell); FORM_MIXED, coefficients of
+ * both signs beyond it (the exact form has both: no Bernstein form of
+ * the cell can drop it); FORM_UNSURE, neither, or a NaN. */
+enum { FORM_EMPTY, FORM_MIXED, FORM_UNSURE };
+static int form_signs(int d, const double *b, double margin)
+{
+    size_t n = (size_t)d + 1, n3 = n * n * n;
+    int pos = 0, neg = 0;
+    /* the corners first (f's values there): most kept cells show both
+     * signs at once */
+    for (int c = 0; c < 8; c++) {
+        double v = b[(c & 1 ? d * n * n : 0) + (c & 2 ? d * n : 0) +
+                     (c & 4 ? d : 0)];
+        pos |= v > margin;
+        neg |= v < -margin;
+    }
+    if (pos && neg)
+        return FORM_MIXED;
+    double r[3];
+    form_range(n3, b, r);
+    if (isnan(r[2]))
+        return FORM_UNSURE;
+    if (r[0] > margin || r[1] < -margin)
+        return FORM_EMPTY;
+    return r[1] > margin && r[0] < -margin ? FORM_MIXED : FORM_UNSURE;
+}
+
+/* The rounding bound of a child's form split from a parent's of bound m
+ * and largest magnitude mag (split_form; the last term covers averages
+ * that underflow). */
+static double child_margin(int d, double m, double mag)
+{
+    return m + 3.0 * d * DBL_EPSILON * mag + (3.0 * d + 1) * DBL_MIN;
+}
+
+/* One level on the pool: the cells cur[0..ncur), each with its Bernstein
+ * form and its rounding bound; each cell's children tested from their
+ * forms by subdivision, in cell order, so the octree is the same for any
+ * thread count. A child whose split form is neither of one sign nor
+ * surely of both (within its bound of zero) gets its own form from f,
+ * well conditioned over the small cell (as__cell_bernstein). */
+typedef struct split_job {
+    const as_equation *eq;
+    const as_clip *clip;
+    const double *cur, *form, *margin; /* per cell: box, form, bound      */
+    uint8_t *keep, *fresh; /* per cell: children kept, kept from f       */
+    double *work;          /* per worker: wsize doubles                  */
+    size_t wsize;
+    /* the second pass: kept children's forms and bounds from offset[c] */
+    const int *offset;
+    double *next_form, *next_margin;
+} split_job;
+
+/* A worker's space: the cell work space, 8 children's forms, a form of
+ * a child from f and the halving's rows. */
+static size_t split_work_size(int d)
+{
+    return as__cell_work_size(d) + 10 * as__cube(d);
+}
+
+/* Cell c's children that meet the clip region and may hold f = 0 into
+ * keep, those decided by a form from f into fresh; with store, the kept
+ * children's forms and bounds go to the next level's arrays. */
+static void split_cell(const split_job *j, double *work, size_t c, int store)
+{
+    int d = j->eq->poly.deg;
+    size_t n3 = as__cube(d);
+    double *kids = work + as__cell_work_size(d), *own = kids + 8 * n3,
+           *tmp = own + n3;
+    const double *b = j->form + c * n3, *blo = j->cur + 6 * c, *bhi = blo + 3;
+    double r[3];
+    form_range(n3, b, r);
+    double m = child_margin(d, j->margin[c], fmax(-r[0], r[1]));
+    split_form(d, b, kids, tmp);
+    unsigned keep = 0, fresh = 0;
+    int out = store ? j->offset[c] : 0;
+    for (int ch = 0; ch < 8; ch++) {
+        double lo[3], hi[3], mc = m;
+        const double *kb = kids + ch * n3;
+        child_box(blo, bhi, ch, lo, hi);
+        if (!box_in_clip(j->clip, lo, hi) ||
+            (store && !(j->keep[c] >> ch & 1)))
+            continue;
+        int s = store ? (j->fresh[c] >> ch & 1 ? FORM_UNSURE : FORM_MIXED)
+                      : form_signs(d, kb, m);
+        if (s == FORM_UNSURE) {
+            mc = as__cell_bernstein(&j->eq->poly, lo, hi, work, own);
+            kb = own;
+            fresh |= 1u << ch;
+            s = as__cell_empty(d, own, mc) ? FORM_EMPTY : FORM_MIXED;
+        }
+        if (s == FORM_EMPTY)
+            continue;
+        keep |= 1u << ch;
+        if (store) {
+            memcpy(j->next_form + (size_t)out * n3, kb, n3 * sizeof *kb);
+            j->next_margin[out++] = mc;
+        }
+    }
+    if (!store) {
+        j->keep[c] = (uint8_t)keep;
+        j->fresh[c] = (uint8_t)fresh;
+    }
+}
+
+static void split_test(void *arg, int w, size_t begin, size_t end)
+{
+    split_job *j = arg;
+    double *work = j->work + (size_t)w * j->wsize;
+    for (size_t c = begin; c < end; c++)
+        split_cell(j, work, c, 0);
+}
+
+static void split_store(void *arg, int w, size_t begin, size_t end)
+{
+    split_job *j = arg;
+    double *work = j->work + (size_t)w * j->wsize;
+    for (size_t c = begin; c < end; c++)
+        if (j->keep[c])
+            split_cell(j, work, c, 1);
+}
+
+/* Multiply-adds below which a pass over a level's cells stays on the
+ * caller's thread: waking the pool costs more. */
+#define OCTREE_PARALLEL_WORK 1e5
+
+/* One pass over cells 0..n-1 of a level, on the pool where it pays. */
+static void split_pass(split_job *j, size_t n, as__pool *pool,
+                       void (*body)(void *, int, size_t, size_t))
+{
+    if (n * split_work(j->eq->poly.deg) < OCTREE_PARALLEL_WORK)
+        pool = NULL;
+    as__pool_run(pool, &(as__pool_loop){.n = n, .chunk = cell_chunk(n, pool),
+                                        .body = body, .arg = j});
+}
+
+/* The forms and bounds of a level's cells and the next's, the per-cell
+ * offsets of the kept children, the workers' space. */
+typedef struct split_mem {
+    double *form[2], *margin[2], *work;
+    int *offset;
+} split_mem;
+
+static void split_mem_free(split_mem *m)
+{
+    for (int i = 0; i < 2; i++) {
+        free(m->form[i]);
+        free(m->margin[i]);
+    }
+    free(m->work);
+    free(m->offset);
+}
+
+/* Room for the forms of n cells in slot i. */
+static int grow_forms(split_mem *m, int i, size_t n, int d)
+{
+    double *f = realloc(m->form[i], AS_MAX(n, 1) * as__cube(d) * sizeof *f);
+    if (f)
+        m->form[i] = f;
+    double *g = realloc(m->margin[i], AS_MAX(n, 1) * sizeof *g);
+    if (g)
+        m->margin[i] = g;
+    return f && g;
+}
+
+/* One level: the first `cut` cells of j->cur split in eight (the rest, past
+ * the budget, stay whole), their children that meet the clip region and
+ * cannot be shown empty into next, in order, and where another level
+ * follows the forms of the first `more` of them (m->form[1]). *work
+ * counts the multiply-adds, *evaluated the forms made. Returns the cell
+ * count, or -1 out of memory. */
+static int split_level(split_job *j, split_mem *m, size_t ncur, size_t cut,
+                       size_t more, int *evaluated, double *work,
+                       as__pool *pool, double *next)
+{
+    int d = j->eq->poly.deg;
+    split_pass(j, cut, pool, split_test);
+    int nnext = 0;
+    for (size_t c = 0; c < ncur; c++) {
+        const double *blo = j->cur + 6 * c, *bhi = blo + 3;
+        if (c >= cut) {
+            memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
+            continue;
+        }
+        m->offset[c] = nnext;
+        int nf = 0;
+        for (int ch = 0; ch < 8; ch++) {
+            double lo[3], hi[3];
+            child_box(blo, bhi, ch, lo, hi);
+            *evaluated += box_in_clip(j->clip, lo, hi);
+            nf += j->fresh[c] >> ch & 1;
+            if (j->keep[c] >> ch & 1) {
+                child_box(blo, bhi, ch, next + 6 * nnext, next + 6 * nnext + 3);
+                nnext++;
+            }
+        }
+        *evaluated += nf;
+        *work += split_work(d) + nf * form_work(d);
+    }
+    if (more == 0)
+        return nnext;
+    /* the kept children's forms, for the cells the next level splits */
+    size_t upto = 0;
+    while (upto < cut && m->offset[upto] < (int)more)
+        upto++;
+    if (!grow_forms(m, 1, more + 8, d))
+        return -1;
+    j->next_form = m->form[1];
+    j->next_margin = m->margin[1];
+    j->offset = m->offset;
+    split_pass(j, upto, pool, split_store);
+    *work += (double)upto * split_work(d);
+    return nnext;
+}
+
+/* Cells of a level of n that the budget left lets split. */
+static size_t level_cut(size_t n, double left, int d)
+{
+    if (left <= 0)
+        return 0;
+    return (size_t)fmin((double)n, ceil(left / split_work(d)));
+}
+
+/* The octree by subdivision: the root's form from f, every other cell's
+ * from its parent's (or, where that is in doubt, from f); the budget in
+ * multiply-adds, cell_budget forms' worth. Arguments as build_sampled. */
+static as_status build_split(const as_equation *eq, const as_clip *clip,
+                             int max_level, as__pool *pool, double **cur,
+                             double **next, int *ncur, as_octree *o)
+{
+    int d = eq->poly.deg;
+    double budget = cell_budget(d) * form_work(d), work = form_work(d);
+    size_t cap = AS_OCTREE_MAX_CELLS;
+    split_mem m;
+    memset(&m, 0, sizeof m);
+    m.work = malloc((size_t)as__pool_threads(pool) * split_work_size(d) *
+                    sizeof *m.work);
+    m.offset = malloc(cap / 8 * sizeof *m.offset);
+    uint8_t *flags = malloc(cap / 8 * 2);
+    if (!m.work || !m.offset || !flags || !grow_forms(&m, 0, 1, d)) {
+        split_mem_free(&m);
+        free(flags);
+        return as__fail(AS_ERR_NOMEM, "out of memory for the octree");
+    }
+    split_job j = {.eq = eq, .clip = clip, .keep = flags,
+                   .fresh = flags + cap / 8, .work = m.work,
+                   .wsize = split_work_size(d)};
+    m.margin[0][0] = as__cell_bernstein(&eq->poly, *cur, *cur + 3, m.work,
+                                        m.form[0]);
+    o->evaluated = 1;
+    as_status st = AS_OK;
+    while (o->level < max_level && *ncur > 0 && 8 * (size_t)*ncur <= cap &&
+           work < budget) {
+        size_t cut = level_cut((size_t)*ncur, budget - work, d);
+        /* forms for the next level's splits, if the budget leaves any */
+        double after = budget - work - (double)cut * split_work(d);
+        size_t more = o->level + 1 < max_level && cut == (size_t)*ncur
+                          ? level_cut(8 * cut, after, d) : 0;
+        j.cur = *cur;
+        j.form = m.form[0];
+        j.margin = m.margin[0];
+        int n = split_level(&j, &m, (size_t)*ncur, cut, more,
+                            &o->evaluated, &work, pool, *next);
+        if (n < 0) {
+            st = as__fail(AS_ERR_NOMEM, "out of memory for the octree");
+            break;
+        }
+        double *t = *cur;
+        *cur = *next;
+        *next = t;
+        t = m.form[0];
+        m.form[0] = m.form[1];
+        m.form[1] = t;
+        t = m.margin[0];
+        m.margin[0] = m.margin[1];
+        m.margin[1] = t;
+        *ncur = n;
+        o->level++;
+        if (more == 0)
+            break;
+    }
+    split_mem_free(&m);
+    free(flags);
+    return st;
+}
+
+/* Degrees up to which the octree subdivides its parents' forms: at degree
+ * 6 a parent's eight children cost 1.5 forms from f instead of 8 (less
+ * those the sign samples keep); from degree 7 the forms of the big first
+ * cells are too ill-conditioned to subdivide (most children would need
+ * their own form) and the sign samples keep most cells for nothing
+ * (docs/DESIGN.md, "Object-space bounds"). */
+#define OCTREE_SPLIT_MAX_DEGREE 6
+
+as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
+                           int max_level, as__pool *pool, as_octree *o)
+{
+    memset(o, 0, sizeof *o);
+    as_clip clip;
+    as_clip_resolve(clip_in, &clip);
+    int d = eq->poly.deg;
+    if (clip.kind == AS_CLIP_NONE || d < 1)
+        return AS_OK; /* o->valid = 0: nothing to fit to */
+    size_t cap = AS_OCTREE_MAX_CELLS;
+    double *cur = malloc(cap * 6 * sizeof *cur);
+    double *next = malloc(cap * 6 * sizeof *next);
+    if (!cur || !next) {
+        free(cur);
+        free(next);
+        return as__fail(AS_ERR_NOMEM, "out of memory for the octree");
+    }
+    int ncur = 1;
+    root_box(&clip, cur, cur + 3);
+    as_status st = (d <= OCTREE_SPLIT_MAX_DEGREE ? build_split : build_sampled)(
+        eq, &clip, max_level, pool, &cur, &next, &ncur, o);
+    free(next);
+    if (st != AS_OK) {
+        free(cur);
+        memset(o, 0, sizeof *o);
+        return st;
+    }
     o->cells = cur;
     o->ncells = ncur;
-    o->level = level;
     o->valid = 1;
     return AS_OK;
 }
