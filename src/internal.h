@@ -206,6 +206,10 @@ void as__tile_map(const as_frustum *fr, const as_tile *t, as_trilinear *L);
 /* Tiles per side and depth slabs per tile chosen by degree (plan.c; the
  * measurements in docs/DESIGN.md). */
 int as__tiles_for_degree(int d);
+/* The tiles per side the plan uses by default: by degree, and up to
+ * degree 12 tiles of at most AS_TILE_PIXELS pixels a side (at most 16). */
+int as__tiles_for_frame(int d, int width, int height);
+#define AS_TILE_PIXELS 64
 int as__slabs_for_degree(int d);
 /* Octree levels by degree (at most AS_OCTREE_LEVELS + 1; docs/DESIGN.md
  * has the measurements behind each). */

@@ -62,7 +62,8 @@ static void set4(float *d, double a, double b, double c, double e)
 static as_status plan_layout(as_plan *p, const as_frustum *fr,
                              const as_plan_opts *o)
 {
-    int k = o->tiles > 0 ? o->tiles : as__tiles_for_degree(p->deg);
+    int k = o->tiles > 0 ? o->tiles
+                         : as__tiles_for_frame(p->deg, fr->width, fr->height);
     /* at least 4 pixels a tile, at most 64 tiles a side */
     p->slabs = o->slabs > 0 ? AS_MIN(o->slabs, 16)
                             : as__slabs_for_degree(p->deg);
@@ -681,6 +682,22 @@ int as__tiles_for_degree(int d)
     if (d <= 12)
         return 4;
     return 8;
+}
+
+/* Tiles per side for a frame of width x height: up to degree 12 also
+ * enough for tiles of at most AS_TILE_PIXELS pixels a side, at most 16.
+ * Each tile's depth range is fitted to the octree cells its pyramid sees,
+ * so smaller tiles narrow the range of f along their rays: fewer
+ * uncertain pixels, and inactive tiles' pixel blocks left undrawn. Above
+ * degree 12 a tile's slabs cost more set-up than they save
+ * (docs/DESIGN.md, "Tiles and depth slabs"). */
+int as__tiles_for_frame(int d, int width, int height)
+{
+    int k = as__tiles_for_degree(d);
+    if (d > 12)
+        return k;
+    int side = AS_MAX(width, height);
+    return AS_MAX(k, AS_MIN(16, (side + AS_TILE_PIXELS - 1) / AS_TILE_PIXELS));
 }
 
 int as__slabs_for_degree(int d)
