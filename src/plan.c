@@ -103,8 +103,34 @@ static uint64_t octree_key(const as_equation *eq, const as_clip *clip)
     return fnv(h, eq->poly.c, n * n * n) ^ (uint64_t)eq->poly.deg;
 }
 
-/* The octree of eq in clip (built once per equation and clip region: it
- * does not depend on the view), and the tiles fitted to it. */
+/* The octree's levels for this frame: by degree, and at degree 4 and
+ * below more while a cell's image stays at least a pixel block (8
+ * pixels) wide: the ray pass draws the blocks that the kept cells'
+ * images meet, so finer cells draw fewer pixels until they are about a
+ * block (docs/DESIGN.md, "Object-space bounds"). The clip region's
+ * bounding box's image gives the cells' size. */
+static int octree_levels(int d, const as_frustum *fr, const as_clip *clip)
+{
+    int base = as__octree_levels_for_degree(d);
+    if (d > 4 || clip->kind == AS_CLIP_NONE)
+        return base;
+    double box[6], rect[4], wlo, whi;
+    for (int i = 0; i < 3; i++) {
+        int sphere = clip->kind == AS_CLIP_SPHERE;
+        box[i] = sphere ? clip->center[i] - clip->radius : clip->lo[i];
+        box[3 + i] = sphere ? clip->center[i] + clip->radius : clip->hi[i];
+    }
+    as__cell_footprint(fr, box, rect, &wlo, &whi);
+    double side = fmax(rect[1] - rect[0], rect[3] - rect[2]);
+    if (!(side < 1e6)) /* the eye inside the box: cells of any size */
+        return AS_OCTREE_LEVELS;
+    int by_size = side > 16 ? (int)ceil(log2(side / 16)) : 0;
+    return AS_MAX(base, AS_MIN(AS_OCTREE_LEVELS, by_size));
+}
+
+/* The octree of eq in clip (built once per equation, clip region and
+ * level count: it does not depend on the view otherwise), and the tiles
+ * fitted to it. */
 static as_status fit_to_octree(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, const as_clip *clip,
                                int whole_depth, as__pool *pool)
@@ -117,13 +143,12 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
             p->occ[i] = ~(uint64_t)0;
         return AS_OK;
     }
-    uint64_t key = octree_key(eq, clip);
+    int levels = octree_levels(eq->poly.deg, fr, clip);
+    uint64_t key = octree_key(eq, clip) ^ ((uint64_t)levels << 56);
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;
-        as_status st = as__octree_build(
-            eq, clip, as__octree_levels_for_degree(eq->poly.deg), pool,
-            &p->oct);
+        as_status st = as__octree_build(eq, clip, levels, pool, &p->oct);
         if (st != AS_OK)
             return st;
         p->oct_built = 1;
