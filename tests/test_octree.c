@@ -278,6 +278,52 @@ static void test_dropped_cells_have_one_sign(void **state)
     as_equation_destroy(eq);
 }
 
+/* Up to degree 6 the children's forms come from their parents' by
+ * subdivision: the octree keeps exactly the cells of the grid whose own
+ * Bernstein form from f (as__cell_bernstein) does not show one sign, here
+ * for the Barth sextic in a box, 4 levels. */
+static void test_split_cells_match_forms_from_f(void **state)
+{
+    (void)state;
+    as_equation *eq = tu_parse(
+        "t = (1 + sqrt(5))/2\n"
+        "4*(t^2*x^2 - y^2)*(t^2*y^2 - z^2)*(t^2*z^2 - x^2)"
+        " - (1 + 2*t)*(x^2 + y^2 + z^2 - 1)^2\n");
+    int d = eq->poly.deg, m = 16;
+    assert_int_equal(d, 6);
+    as_clip clip = {AS_CLIP_BOX, {0}, 0, {-2, -2, -2}, {2, 2, 2}};
+    as_octree o;
+    TU_OK(as__octree_build(eq, &clip, 4, NULL, &o));
+    assert_int_equal(o.level, 4);
+    double *work = malloc(as__cell_work_size(d) * sizeof *work);
+    double *b = malloc(as__cube(d) * sizeof *b);
+    assert_true(work && b);
+    double h = 4.0 / m;
+    int from_f = 0;
+    for (int c = 0; c < m * m * m; c++) {
+        double lo[3], hi[3], centre[3];
+        for (int i = 0; i < 3; i++) {
+            lo[i] = -2 + (c / (i == 0 ? 1 : i == 1 ? m : m * m) % m) * h;
+            hi[i] = lo[i] + h;
+            centre[i] = lo[i] + 0.5 * h;
+        }
+        double margin = as__cell_bernstein(&eq->poly, lo, hi, work, b);
+        int keep = !as__cell_empty(d, b, margin);
+        from_f += keep;
+        if (keep != in_any_cell(&o, centre, 0))
+            fail_msg("cell at (%g, %g, %g): form from f says %s, the "
+                     "octree %s", lo[0], lo[1], lo[2],
+                     keep ? "keep" : "drop", keep ? "dropped it" : "kept it");
+    }
+    printf("    Barth sextic: %d cells kept, %d by forms from f\n", o.ncells,
+           from_f);
+    assert_int_equal(o.ncells, from_f);
+    free(work);
+    free(b);
+    as__octree_free(&o);
+    as_equation_destroy(eq);
+}
+
 /* The first crossing of f along the pixel's ray inside the clip region,
  * by dense sampling and bisection, or -1. */
 static double first_hit(const as_equation *eq, const as_frustum *fr,
@@ -378,6 +424,7 @@ int main(void)
         cmocka_unit_test(test_empty_cells_have_one_sign),
         cmocka_unit_test(test_octree_keeps_the_surface),
         cmocka_unit_test(test_dropped_cells_have_one_sign),
+        cmocka_unit_test(test_split_cells_match_forms_from_f),
         cmocka_unit_test(test_tiles_and_slabs_hold_the_hits),
         cmocka_unit_test(test_no_clip_no_bound),
     };
