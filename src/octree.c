@@ -212,6 +212,31 @@ static size_t cell_chunk(size_t ncells, const as__pool *pool)
     return AS_MAX(1, ncells / (8 * (size_t)as__pool_threads(pool)));
 }
 
+/* The next level's boxes into next, in cell order: the kept children
+ * (keep[c], a bit per child) of cells before cut, the cells from cut on
+ * whole (past the budget); offset[c] (unless NULL) gets the index of cell
+ * c's first child there. Returns the count. */
+static int next_level(const double *cur, const uint8_t *keep, size_t ncur,
+                      size_t cut, int *offset, double *next)
+{
+    int nnext = 0;
+    for (size_t c = 0; c < ncur; c++) {
+        const double *blo = cur + 6 * c, *bhi = blo + 3;
+        if (c >= cut) {
+            memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
+            continue;
+        }
+        if (offset)
+            offset[c] = nnext;
+        for (int ch = 0; ch < 8; ch++)
+            if (keep[c] >> ch & 1) {
+                child_box(blo, bhi, ch, next + 6 * nnext, next + 6 * nnext + 3);
+                nnext++;
+            }
+    }
+    return nnext;
+}
+
 /* ---- the octree from forms of each cell (degree 7 and up) ---- */
 
 /* f (as written, in double) at the 27 points of the parent box's 3x3x3
@@ -338,20 +363,7 @@ static int octree_level(level_job *j, size_t ncur, int budget,
     as__pool_run(bp, &(as__pool_loop){.n = cut,
                                       .chunk = cell_chunk(cut, bp),
                                       .body = level_bernstein, .arg = j});
-    int nnext = 0;
-    for (size_t c = 0; c < ncur; c++) {
-        const double *blo = j->cur + 6 * c, *bhi = blo + 3;
-        if (c >= cut) {
-            memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
-            continue;
-        }
-        for (int ch = 0; ch < 8; ch++)
-            if (j->keep[c] >> ch & 1) {
-                child_box(blo, bhi, ch, next + 6 * nnext, next + 6 * nnext + 3);
-                nnext++;
-            }
-    }
-    return nnext;
+    return next_level(j->cur, j->keep, ncur, cut, NULL, next);
 }
 
 /* The octree by forms of each cell from f: cur holds the root box, next
@@ -674,24 +686,15 @@ static int split_level(split_job *j, split_mem *m, size_t ncur, size_t cut,
 {
     int d = j->eq->poly.deg;
     split_pass(j, cut, pool, split_test);
-    int nnext = 0;
-    for (size_t c = 0; c < ncur; c++) {
+    int nnext = next_level(j->cur, j->keep, ncur, cut, m->offset, next);
+    for (size_t c = 0; c < cut; c++) {
         const double *blo = j->cur + 6 * c, *bhi = blo + 3;
-        if (c >= cut) {
-            memcpy(next + 6 * nnext++, blo, 6 * sizeof *blo);
-            continue;
-        }
-        m->offset[c] = nnext;
         int nf = 0;
         for (int ch = 0; ch < 8; ch++) {
             double lo[3], hi[3];
             child_box(blo, bhi, ch, lo, hi);
             *evaluated += box_in_clip(j->clip, lo, hi);
             nf += j->fresh[c] >> ch & 1;
-            if (j->keep[c] >> ch & 1) {
-                child_box(blo, bhi, ch, next + 6 * nnext, next + 6 * nnext + 3);
-                nnext++;
-            }
         }
         *evaluated += nf;
         *work += split_work(d) + nf * form_work(d);
