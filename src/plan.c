@@ -740,8 +740,10 @@ int as__slabs_for_degree(int d)
  * few levels still drop tiles that see no surface. At degree 5 and 6 one
  * level more than elsewhere: the ray pass draws a third fewer pixels and
  * the Barth sextic's warm frame costs about a quarter less, for about
- * 40 ms more on the first frame (the octree is kept across frames;
- * docs/DESIGN.md, "The ray pass on llvmpipe"). From degree 7 the full
+ * 20 ms of one thread more on the first frame (the octree is kept across
+ * frames, and built by subdivision up to degree 6; docs/DESIGN.md, "The
+ * ray pass on llvmpipe", "The peer scenes' frame"; octree_levels adds
+ * levels at low degree on big images). From degree 7 the full
  * depth: with 4 levels the Chmutov surface of degree 8 in the default
  * sphere had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
  * "Object-space bounds"). */
