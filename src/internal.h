@@ -253,10 +253,12 @@ void as__cell_footprint(const as_frustum *fr, const double *cell,
 /* Narrow each active tile's w0..w1 (fitted to the clip region) to the
  * cells in its pyramid, deactivate tiles that see none, and set occ[i]
  * to the depth bins of w0..w1 that cells occupy (all bits without a
- * valid octree). */
+ * valid octree). foot gets each cell's footprint, 6 doubles a cell
+ * (rect[4], wlo, whi as as__cell_footprint gives them), for the frame's
+ * other uses. */
 as_status as__octree_fit_tiles(const as_frustum *fr, const as_octree *o,
                                int tx, int ty, as_tile *tiles,
-                               uint64_t *occ);
+                               uint64_t *occ, double *foot);
 /* One slab's VFF from f (slab.c): the tile's map between wa and wb, its
  * coefficients g (dense, (d+1)^3) scaled to max |g| = 1, with gmax the
  * scale removed, err max |f/gmax - g| at points off the interpolation
@@ -516,6 +518,10 @@ typedef struct as_plan {
     uint64_t oct_key;
     int oct_built;
     uint64_t *occ;
+    /* this frame's image rectangle and w range of each octree cell, 6
+     * doubles a cell (as__octree_fit_tiles; the renderer's pixel blocks) */
+    double *foot;
+    size_t foot_cap;
     /* scratch and capacities: per worker (nscr made), slab ranges and
      * liveness per tile, each tile's slabs */
     as__plan_scratch *scr;

@@ -913,14 +913,15 @@ static int tile_span(const double r[4], int tw, int th, int tx, int ty,
 typedef void (*pair_fn)(as_tile *t, double wlo, double whi, void *user,
                         size_t ti);
 
-static void for_pairs(const as_frustum *fr, const as_octree *o, int tx,
-                      int ty, as_tile *tiles, pair_fn fn, void *user)
+static void for_pairs(const as_frustum *fr, const as_octree *o,
+                      const double *foot, int tx, int ty, as_tile *tiles,
+                      pair_fn fn, void *user)
 {
     int tw = (fr->width + tx - 1) / tx, th = (fr->height + ty - 1) / ty;
     for (int c = 0; c < o->ncells; c++) {
-        double r[4], wlo, whi;
+        const double *r = foot + 6 * (size_t)c;
+        double wlo = r[4], whi = r[5];
         int idx[4];
-        as__cell_footprint(fr, o->cells + 6 * c, r, &wlo, &whi);
         if (!tile_span(r, tw, th, tx, ty, idx))
             continue;
         for (int j = idx[2]; j <= idx[3]; j++)
@@ -962,7 +963,8 @@ static void add_bins(as_tile *t, double wlo, double whi, void *user,
 }
 
 as_status as__octree_fit_tiles(const as_frustum *fr, const as_octree *o,
-                               int tx, int ty, as_tile *tiles, uint64_t *occ)
+                               int tx, int ty, as_tile *tiles, uint64_t *occ,
+                               double *foot)
 {
     size_t nt = (size_t)tx * ty;
     for (size_t i = 0; i < nt; i++)
@@ -973,11 +975,17 @@ as_status as__octree_fit_tiles(const as_frustum *fr, const as_octree *o,
     if (!lo)
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles", nt);
     range_acc acc = {lo, lo + nt};
+    /* each cell's footprint once: both passes below and the renderer's
+     * pixel blocks use it */
+    for (int c = 0; c < o->ncells; c++) {
+        double *f = foot + 6 * (size_t)c;
+        as__cell_footprint(fr, o->cells + 6 * c, f, f + 4, f + 5);
+    }
     for (size_t i = 0; i < nt; i++) {
         acc.lo[i] = INFINITY;
         acc.hi[i] = -INFINITY;
     }
-    for_pairs(fr, o, tx, ty, tiles, add_range, &acc);
+    for_pairs(fr, o, foot, tx, ty, tiles, add_range, &acc);
     for (size_t i = 0; i < nt; i++) {
         as_tile *t = &tiles[i];
         occ[i] = 0;
@@ -991,7 +999,7 @@ as_status as__octree_fit_tiles(const as_frustum *fr, const as_octree *o,
         t->w1 = fmax(acc.hi[i], acc.lo[i] + 1e-9);
     }
     free(lo);
-    for_pairs(fr, o, tx, ty, tiles, add_bins, occ);
+    for_pairs(fr, o, foot, tx, ty, tiles, add_bins, occ);
     return AS_OK;
 }
 

@@ -39,6 +39,7 @@ void as__plan_free(as_plan *p)
     free(p->scr);
     free(p->tout);
     free(p->occ);
+    free(p->foot);
     free(p->gmag);
     free(p->slabw);
     as__octree_free(&p->oct);
@@ -154,10 +155,13 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
         p->oct_built = 1;
         p->oct_key = key;
     }
-    if (!as__grow((void **)&p->occ, &p->occ_cap, nt * sizeof *p->occ))
+    if (!as__grow((void **)&p->occ, &p->occ_cap, nt * sizeof *p->occ) ||
+        !as__grow((void **)&p->foot, &p->foot_cap,
+                  AS_MAX(p->oct.ncells, 1) * 6 * sizeof *p->foot))
         return as__fail(AS_ERR_NOMEM, "out of memory");
     p->stats.octree_cells = p->oct.ncells;
-    return as__octree_fit_tiles(fr, &p->oct, p->tx, p->ty, p->tiles, p->occ);
+    return as__octree_fit_tiles(fr, &p->oct, p->tx, p->ty, p->tiles, p->occ,
+                                p->foot);
 }
 
 /* ---- slabs: each interpolated from f, split where float is in doubt ---- */

@@ -884,8 +884,7 @@ static void mark_blocks(as_renderer *r, const as_plan *pl,
 {
     memset(r->blocks, !o, (size_t)bx * by);
     for (int c = 0; o && c < o->ncells; c++) {
-        double rect[4], wlo, whi;
-        as__cell_footprint(&r->fr, o->cells + 6 * c, rect, &wlo, &whi);
+        const double *rect = pl->foot + 6 * (size_t)c; /* the plan's */
         /* fmax/fmin also map an unbounded (or NaN) side to the image's */
         double x0 = fmax(floor((rect[0] - 1) / PIXEL_BLOCK), 0);
         double x1 = fmin(floor((rect[1] + 1) / PIXEL_BLOCK), bx - 1);

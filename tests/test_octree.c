@@ -370,7 +370,10 @@ static void test_tiles_and_slabs_hold_the_hits(void **state)
     uint64_t occ[64];
     as__tiles_fit(&fr, &clip, tx, ty, tiles);
     memcpy(before, tiles, sizeof tiles);
-    TU_OK(as__octree_fit_tiles(&fr, &o, tx, ty, tiles, occ));
+    double *foot = malloc(AS_MAX(o.ncells, 1) * 6 * sizeof *foot);
+    assert_non_null(foot);
+    TU_OK(as__octree_fit_tiles(&fr, &o, tx, ty, tiles, occ, foot));
+    free(foot);
     double shrink = 0, total = 0;
     int hits = 0;
     for (int t = 0; t < tx * ty; t++) {
