@@ -118,6 +118,250 @@ int cli_parse_param(const char *s, as_param *params, int *n)
     return 0;
 }
 
+/* "OPT:1:COL: what", then the argument and a caret under COL (1-based),
+ * as the equation's parse errors are shown. */
+static int range_fail(const char *opt, const char *s, const char *at,
+                      const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static int range_fail(const char *opt, const char *s, const char *at,
+                      const char *fmt, ...)
+{
+    char msg[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    int col = (int)(at - s);
+    if (col > 160) /* a long argument: the message alone */
+        return cli_fail(EXIT_USAGE, "%s:1:%d: %s", opt, col + 1, msg);
+    return cli_fail(EXIT_USAGE, "%s:1:%d: %s\n    %s\n    %*s^", opt,
+                    col + 1, msg, s, col, "");
+}
+
+/* The number in s[from, to) of argument `s` of option `opt`, finite; 0 or
+ * EXIT_USAGE. */
+static int range_number(const char *opt, const char *s, const char *from,
+                        const char *to, double *v)
+{
+    char buf[64], *end;
+    int len = (int)(to - from);
+    if (len == 0)
+        return range_fail(opt, s, from, "a number is missing");
+    if (len >= (int)sizeof buf || isspace((unsigned char)*from))
+        return range_fail(opt, s, from, "'%.*s' is not a number", len, from);
+    memcpy(buf, from, (size_t)len);
+    buf[len] = '\0';
+    *v = strtod(buf, &end);
+    if (end == buf || *end)
+        return range_fail(opt, s, from, "'%s' is not a number", buf);
+    if (!isfinite(*v))
+        return range_fail(opt, s, from, "'%s' is not a finite number", buf);
+    return 0;
+}
+
+/* FROM:TO:FRAMES at `at` in argument `s` of option `opt`, its frame count
+ * the same as the sweep's other ranges; 0 or EXIT_USAGE. */
+static int parse_range(const char *opt, const char *s, const char *at,
+                       const cli_sweep *sw, double *from, double *to,
+                       int *frames)
+{
+    const char *c1 = strchr(at, ':');
+    const char *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
+    int r;
+    if (!c2)
+        return cli_fail(EXIT_USAGE, "%s wants %sFROM:TO:FRAMES (%s), not "
+                        "'%s'", opt, at == s ? "" : "NAME=",
+                        at == s ? "0:360:36" : "mu=1:1.5:10", s);
+    if ((r = range_number(opt, s, at, c1, from)) ||
+        (r = range_number(opt, s, c1 + 1, c2, to)))
+        return r;
+    char *end;
+    long n = 0;
+    if (!parse_digits(c2 + 1, &n, &end) || *end || n < 1 ||
+        n > CLI_MAX_FRAMES)
+        return range_fail(opt, s, c2 + 1, "the number of frames must be "
+                          "1..%d, not '%s'", CLI_MAX_FRAMES, c2 + 1);
+    if (sw->frames && n != sw->frames)
+        return cli_fail(EXIT_USAGE, "%s %s: %ld frames, but the other ranges "
+                        "have %d (all of them move together)", opt, s, n,
+                        sw->frames);
+    *frames = (int)n;
+    return 0;
+}
+
+int cli_parse_sweep(const char *s, cli_sweep *sw)
+{
+    const char *eq = strchr(s, '=');
+    if (!eq || eq == s)
+        return cli_fail(EXIT_USAGE, "--sweep wants NAME=FROM:TO:FRAMES "
+                        "(mu=1:1.5:10), not '%s'", s);
+    if (eq - s >= AS_MAX_NAME)
+        return range_fail("--sweep", s, s, "the parameter name must have 1 "
+                          "to %d characters", AS_MAX_NAME - 1);
+    double from, to;
+    int frames, r;
+    if ((r = parse_range("--sweep", s, eq + 1, sw, &from, &to, &frames)))
+        return r;
+    for (int i = 0; i < sw->n; i++)
+        if (strlen(sw->p[i].name) == (size_t)(eq - s) &&
+            strncmp(sw->p[i].name, s, (size_t)(eq - s)) == 0)
+            return cli_fail(EXIT_USAGE, "--sweep %s: the parameter '%s' is "
+                            "swept twice", s, sw->p[i].name);
+    if (sw->n == AS_MAX_PARAMS)
+        return cli_fail(EXIT_USAGE, "too many --sweep (limit %d)",
+                        AS_MAX_PARAMS);
+    memcpy(sw->p[sw->n].name, s, (size_t)(eq - s));
+    sw->p[sw->n].name[eq - s] = '\0';
+    sw->p[sw->n].from = from;
+    sw->p[sw->n++].to = to;
+    sw->frames = frames;
+    return 0;
+}
+
+int cli_parse_turn(const char *s, cli_sweep *sw)
+{
+    if (sw->turn)
+        return cli_fail(EXIT_USAGE, "--turn given twice");
+    sw->turn = 1;
+    if (!strchr(s, ':')) { /* one angle: a still picture */
+        int r = range_number("--turn", s, s, s + strlen(s), &sw->turn_from);
+        sw->turn_to = sw->turn_from;
+        return r;
+    }
+    return parse_range("--turn", s, s, sw, &sw->turn_from, &sw->turn_to,
+                       &sw->frames);
+}
+
+/* Frame k of `frames` between a and b, both ends exact. */
+static double frame_value(double a, double b, int k, int frames)
+{
+    if (frames < 2 || k == 0)
+        return a;
+    if (k == frames - 1)
+        return b;
+    return a + (b - a) * k / (frames - 1);
+}
+
+double cli_sweep_value(const cli_sweep *sw, int i, int k)
+{
+    return frame_value(sw->p[i].from, sw->p[i].to, k, sw->frames);
+}
+
+double cli_sweep_turn(const cli_sweep *sw, int k)
+{
+    return frame_value(sw->turn_from, sw->turn_to, k, sw->frames);
+}
+
+void cli_turn_camera(const as_camera *base, double deg, as_camera *out)
+{
+    /* Rodrigues: the eye turns by -deg about the unit up through the
+     * target, so the surface seems to turn by +deg. */
+    double u[3], d[3], len = 0, a = -deg * (M_PI / 180);
+    for (int i = 0; i < 3; i++)
+        len += base->up[i] * base->up[i];
+    len = sqrt(len);
+    for (int i = 0; i < 3; i++) {
+        u[i] = base->up[i] / len;
+        d[i] = base->eye[i] - base->target[i];
+    }
+    double c = cos(a), s = sin(a), ud = u[0] * d[0] + u[1] * d[1] +
+                                        u[2] * d[2];
+    double x[3] = {u[1] * d[2] - u[2] * d[1], u[2] * d[0] - u[0] * d[2],
+                   u[0] * d[1] - u[1] * d[0]};
+    *out = *base;
+    for (int i = 0; i < 3; i++)
+        out->eye[i] = base->target[i] + d[i] * c + x[i] * s +
+                      u[i] * ud * (1 - c);
+}
+
+int cli_sweep_frame(const cli_sweep *sw, int k, as_scene *s)
+{
+    if (sw->n == 0) /* a turn alone: the equation stays */
+        return 0;
+    for (int i = 0; i < sw->n; i++)
+        if (as_scene_set_param(s, sw->p[i].name, cli_sweep_value(sw, i, k)) !=
+            AS_OK)
+            return cli_fail(EXIT_USAGE, "--sweep: %s", as_error_message());
+    if (as_scene_compile(s) != AS_OK) {
+        char v[32];
+        if (k == 0) /* as without a sweep */
+            return cli_fail(EXIT_INPUT, "%s", as_error_message());
+        cli_format_double(cli_sweep_value(sw, 0, k), v);
+        return cli_fail(EXIT_INPUT, "%s\n    (in frame %d of the sweep, "
+                        "%s=%s)", as_error_message(), k, sw->p[0].name, v);
+    }
+    return 0;
+}
+
+void cli_format_double(double v, char out[32])
+{
+    for (int digits = 15; digits <= 17; digits++) {
+        snprintf(out, 32, "%.*g", digits, v);
+        if (strtod(out, NULL) == v)
+            return;
+    }
+}
+
+/* The frame number of a pattern: "%d" or "%0Nd"; its length, or 0. */
+static int frame_conversion(const char *p)
+{
+    if (p[1] == 'd')
+        return 2;
+    if (p[1] == '0' && p[2] >= '1' && p[2] <= '9' && p[3] == 'd')
+        return 4;
+    return 0;
+}
+
+int cli_check_pattern(const char *opt, const char *pattern)
+{
+    int n = 0;
+    for (const char *p = pattern; *p; p++) {
+        if (*p != '%')
+            continue;
+        if (p[1] == '%') {
+            p++;
+            continue;
+        }
+        int len = frame_conversion(p);
+        if (!len)
+            return cli_fail(EXIT_USAGE, "%s %s: '%.4s' is no frame number "
+                            "(use %%d or %%0Nd, and %%%% for a percent sign)",
+                            opt, pattern, p);
+        if (++n == 2)
+            return cli_fail(EXIT_USAGE, "%s %s: two frame numbers; a sweep's "
+                            "file names need exactly one (%%d or %%0Nd)", opt,
+                            pattern);
+        p += len - 1;
+    }
+    if (n == 0)
+        return cli_fail(EXIT_USAGE, "%s %s: no frame number; a sweep's file "
+                        "names need exactly one (%%d or %%0Nd, as "
+                        "frame%%03d.png)", opt, pattern);
+    return 0;
+}
+
+int cli_frame_name(const char *pattern, int k, char *out, size_t size)
+{
+    size_t n = 0;
+    for (const char *p = pattern; *p && n < size; p++) {
+        int len = *p == '%' ? frame_conversion(p) : 0;
+        if (len) {
+            int w = len == 4 ? p[2] - '0' : 0;
+            n += (size_t)snprintf(out + n, size - n, "%0*d", w, k);
+            p += len - 1;
+        } else {
+            p += *p == '%'; /* %% */
+            out[n++] = *p;
+        }
+    }
+    if (n >= size)
+        return cli_fail(EXIT_OUTPUT, "%s: the name of frame %d is longer "
+                        "than %zu bytes", pattern, k, size - 1);
+    out[n] = '\0';
+    return 0;
+}
+
 int cli_scene_option(int c, char **argv, const char *usage,
                      cli_scene_opts *o)
 {
@@ -171,16 +415,44 @@ int cli_scene_operands(int argc, char **argv, cli_scene_opts *o)
     return 0;
 }
 
+/* 1 if `s` has a parameter `name` that its equation never reads. */
+static int param_unused(const as_scene *s, const char *name)
+{
+    for (int j = 0; j < s->nparams; j++)
+        if (strcmp(name, s->params[j].name) == 0)
+            return !as_equation_uses_param(s->eq, j);
+    return 0;
+}
+
 /* A --param that the equation never reads is most likely a typo. */
 static void warn_unused_params(const cli_scene_opts *o, const as_scene *s)
 {
     for (int i = 0; i < o->nparams; i++)
-        for (int j = 0; j < s->nparams; j++)
-            if (strcmp(o->params[i].name, s->params[j].name) == 0 &&
-                !as_equation_uses_param(s->eq, j))
-                cli_warn("warning: --param %s: the equation has no "
-                         "parameter '%s'", o->params[i].name,
-                         o->params[i].name);
+        if (param_unused(s, o->params[i].name))
+            cli_warn("warning: --param %s: the equation has no parameter "
+                     "'%s'", o->params[i].name, o->params[i].name);
+}
+
+/* A swept parameter set by --param too is a mistake. */
+static int sweep_params_known(const cli_scene_opts *o)
+{
+    for (int i = 0; i < o->sweep->n; i++)
+        for (int j = 0; j < o->nparams; j++)
+            if (strcmp(o->sweep->p[i].name, o->params[j].name) == 0)
+                return cli_fail(EXIT_USAGE, "--param %s and --sweep %s both "
+                                "set '%s'", o->params[j].name,
+                                o->params[j].name, o->params[j].name);
+    return 0;
+}
+
+/* A swept parameter the equation never reads would give equal frames. */
+static int sweep_params_used(const cli_sweep *sw, const as_scene *s)
+{
+    for (int i = 0; i < sw->n; i++)
+        if (param_unused(s, sw->p[i].name))
+            return cli_fail(EXIT_USAGE, "--sweep %s: the equation has no "
+                            "parameter '%s'", sw->p[i].name, sw->p[i].name);
+    return 0;
 }
 
 int cli_load_scene(const cli_scene_opts *o, as_scene *s)
@@ -195,10 +467,15 @@ int cli_load_scene(const cli_scene_opts *o, as_scene *s)
         if (as_scene_set_param(s, o->params[i].name, o->params[i].value) !=
             AS_OK)
             return cli_fail(EXIT_USAGE, "--param: %s", as_error_message());
-    if (as_scene_compile(s) != AS_OK)
+    int rc;
+    if (o->sweep && o->sweep->n) {
+        if ((rc = sweep_params_known(o)) ||
+            (rc = cli_sweep_frame(o->sweep, 0, s)))
+            return rc;
+    } else if (as_scene_compile(s) != AS_OK)
         return cli_fail(EXIT_INPUT, "%s", as_error_message());
     warn_unused_params(o, s);
-    return 0;
+    return o->sweep ? sweep_params_used(o->sweep, s) : 0;
 }
 
 /* The directory part of a path ("." for a bare name). */
