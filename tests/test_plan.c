@@ -374,6 +374,17 @@ static void test_split_halves(void **state)
     as_scene_free(&s);
 }
 
+/* The Chmutov surface of degree 16 in the default clip sphere, planned
+ * at W x H, with its clip region and style resolved for the re-trace. */
+static void retrace_setup(as_scene *s, as_frustum *fr, as_plan *p,
+                          as_clip *clip, as_style *style)
+{
+    load_default_clip(s);
+    plan_scene(s, W, H, NULL, fr, p);
+    as_clip_resolve(&s->clip, clip);
+    as_style_resolve(&s->style, style);
+}
+
 /* Every pixel traced again in double from f (what the uncertain ones
  * get) agrees with the direct reference renderer, here the Chmutov
  * surface of degree 16 in the default clip sphere. */
@@ -381,14 +392,11 @@ static void test_retrace_matches_reference(void **state)
 {
     (void)state;
     as_scene s;
-    load_default_clip(&s);
     as_frustum fr;
     as_plan p;
-    plan_scene(&s, W, H, NULL, &fr, &p);
     as_clip clip;
-    as_clip_resolve(&s.clip, &clip);
     as_style style;
-    as_style_resolve(&s.style, &style);
+    retrace_setup(&s, &fr, &p, &clip, &style);
     uint32_t *pix = malloc(W * H * 5 * sizeof *pix), *patch = pix + W * H;
     float *ref = malloc(W * H * sizeof *ref);
     assert_non_null(pix);
@@ -417,6 +425,181 @@ static void test_retrace_matches_reference(void **state)
     assert_true(far <= W * H / 2000);
     free(pix);
     free(ref);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
+/* The slot of pixel i's tile whose slab holds depth w, as the ray pass
+ * counts them (empty slots too), or -1. */
+static int slab_of(const as_plan *p, int i, float w)
+{
+    int first = p->tile_slot[(i / W / p->th) * p->tx + i % W / p->tw];
+    for (int k = 0; k < p->slabs && first >= 0; k++) {
+        const float *sl = p->slots + AS_PLAN_SLOT_FLOATS * (first + k);
+        if (sl[4] < AS_SLAB_EMPTY_W0 && w >= sl[4] && w <= sl[5])
+            return k;
+    }
+    return -1;
+}
+
+/* The uncertain list's slab field (the ray pass's first slab in doubt):
+ * the re-trace from the slab that holds a pixel's first hit gives the
+ * same patch as from the front, bit for bit, and the patch names the
+ * pixel alone; from the slab behind it, never that hit (so the field is
+ * honoured). */
+static void test_retrace_from_slab(void **state)
+{
+    (void)state;
+    enum { N0 = W * H };
+    as_plan p;
+    as_scene s;
+    as_frustum fr;
+    as_style style;
+    as_clip clip;
+    retrace_setup(&s, &fr, &p, &clip, &style);
+    assert_true(p.slabs >= 2);
+    uint32_t *pix = malloc(N0 * 15 * sizeof *pix), *front = pix + N0;
+    uint32_t *from = front + 4 * N0, *list = from + 4 * N0;
+    uint32_t *behind = list + N0, *pix2 = behind + N0;
+    assert_non_null(pix);
+    for (int i = 0; i < N0; i++)
+        pix[i] = (uint32_t)(i % W) | (uint32_t)(i / W) << 16;
+    size_t balled;
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, N0, pix,
+                             front, &balled));
+    int n = 0, nb = 0;
+    for (int i = 0; i < N0; i++) {
+        float w;
+        memcpy(&w, &front[4 * i + 1], sizeof w);
+        int k = w >= 0 ? slab_of(&p, i, w) : -1;
+        if (k < 1)
+            continue; /* a miss, or a hit in the front slab */
+        uint32_t f = (uint32_t)k;
+        list[n] = pix[i] | (f & 3u) << 14 | (f >> 2) << 30;
+        pix2[n++] = (uint32_t)i;
+        if (k + 1 < p.slabs)
+            behind[nb++] = pix[i] | ((f + 1) & 3u) << 14 | ((f + 1) >> 2) << 30;
+    }
+    printf("    %d hits behind the front slab\n", n);
+    assert_true(n > 50 && nb > 20);
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, (size_t)n,
+                             list, from, &balled));
+    for (int j = 0; j < n; j++)
+        assert_memory_equal(&from[4 * j], &front[4 * pix2[j]],
+                            4 * sizeof *from);
+    TU_OK(as__retrace_pixels(&p, s.eq, &fr, &clip, &style, NULL, (size_t)nb,
+                             behind, from, &balled));
+    for (int j = 0; j < nb; j++) {
+        float w, w0;
+        uint32_t i = from[4 * j] & 0xffffu, q = from[4 * j] >> 16;
+        memcpy(&w, &from[4 * j + 1], sizeof w);
+        memcpy(&w0, &front[4 * (q * W + i) + 1], sizeof w0);
+        assert_true(i < W && q < H);
+        assert_true(w != w0);
+    }
+    free(pix);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
+/* B_0..B_d at t in float, by the recurrence of de Casteljau (a float
+ * basis as the shaders form it, with its own rounding). */
+static void basis_f(int d, float t, float *b)
+{
+    float s = 1.0f - t;
+    b[0] = 1.0f;
+    for (int r = 1; r <= d; r++) {
+        b[r] = t * b[r - 1];
+        for (int i = r - 1; i > 0; i--)
+            b[i] = s * b[i] + t * b[i - 1];
+        b[0] *= s;
+    }
+}
+
+/* c restricted to [a, b] in float: the left piece at b, then its right
+ * piece at a / b, as glsl/roots.glsl's bern_restrict. */
+static void restrict_f(int d, float *c, float a, float b)
+{
+    for (int r = 1; r <= d; r++) /* left at b: c[i] on [0, b] */
+        for (int i = d; i >= r; i--)
+            c[i] = (1.0f - b) * c[i - 1] + b * c[i];
+    float t = a / b;
+    for (int r = 1; r <= d; r++) /* right at t */
+        for (int i = 0; i + r <= d; i++)
+            c[i] = (1.0f - t) * c[i] + t * c[i + 1];
+}
+
+/* The ray pass's rounding bound per coefficient (glsl/trace.glsl,
+ * coeff_err): a ray's polygon formed in float as the shaders form it (H
+ * over i per column, then over j, then restricted to [ta, tb]) is within
+ * POLY_ERR times the same restriction of M_k = sum_ij B_i B_j |g_ijk| of
+ * the polygon computed in double from the same float coefficients, on
+ * every coefficient of every sampled ray of every live slab (the Chmutov
+ * surface of degree 16 in the default sphere); and that bound is smaller
+ * than the one scalar bound (poly_err: M with max_k |g_ijk|) on most. */
+static void test_coeff_err_bound(void **state)
+{
+    (void)state;
+    as_scene s;
+    load_default_clip(&s);
+    as_frustum fr;
+    as_plan p;
+    plan_scene(&s, W, H, NULL, &fr, &p);
+    assert_int_equal(p.real, sizeof(float));
+    int d = p.deg, n = d + 1, rl = as__plan_row_len(d);
+    double worst = 0;
+    long coeffs = 0, sharper = 0;
+    for (int sl = 0; sl < p.nslots; sl++) {
+        const float *slot = p.slots + AS_PLAN_SLOT_FLOATS * sl;
+        if (slot[4] >= AS_SLAB_EMPTY_W0)
+            continue;
+        const float *g = (const float *)p.g + (size_t)sl * n * n * rl;
+        for (int ray = 0; ray < 6; ray++) {
+            float u = (float)((ray * 7 % p.tw + 0.5) / (slot[1] - slot[0]));
+            float v = (float)((ray * 5 % p.th + 0.5) / (slot[3] - slot[2]));
+            float ta = 0.05f * (float)ray, tb = 1.0f - 0.07f * (float)ray;
+            float bu[AS_MAX_DEGREE + 1], bv[AS_MAX_DEGREE + 1];
+            float cf[AS_MAX_DEGREE + 1] = {0};
+            double c[AS_MAX_DEGREE + 1] = {0}, m[AS_MAX_DEGREE + 1] = {0};
+            double mscalar = 0, bud[AS_MAX_DEGREE + 1], bvd[AS_MAX_DEGREE + 1];
+            basis_f(d, u, bu);
+            basis_f(d, v, bv);
+            as_bern_basis(d, u, bud);
+            as_bern_basis(d, v, bvd);
+            for (int j = 0; j < n; j++) {
+                float h[AS_MAX_DEGREE + 1] = {0};
+                for (int i = 0; i < n; i++) {
+                    const float *row = g + (size_t)(i * n + j) * rl;
+                    double w = bud[i] * bvd[j], mij = 0;
+                    for (int k = 0; k < n; k++) {
+                        h[k] += bu[i] * row[k];
+                        c[k] += w * row[k];
+                        m[k] += w * fabs(row[k]);
+                        mij = fmax(mij, fabs(row[k]));
+                    }
+                    mscalar += w * mij;
+                }
+                for (int k = 0; k < n; k++)
+                    cf[k] += bv[j] * h[k];
+            }
+            restrict_f(d, cf, ta, tb);
+            double cr[AS_MAX_DEGREE + 1], mr[AS_MAX_DEGREE + 1];
+            as_bern_restrict(d, c, ta, tb, cr);
+            as_bern_restrict(d, m, ta, tb, mr);
+            for (int k = 0; k < n; k++) {
+                double e = AS_FLOAT_POLY_ERR(d) * mr[k];
+                worst = fmax(worst, fabs(cf[k] - cr[k]) / e);
+                coeffs++;
+                sharper += mr[k] < 0.5 * mscalar;
+            }
+        }
+    }
+    printf("    %ld coefficients: largest error %.3g of the bound, %.1f%% "
+           "with it below half the scalar one\n", coeffs, worst,
+           100.0 * sharper / coeffs);
+    assert_true(coeffs > 1000);
+    assert_true(worst <= 1.0);
+    assert_true(sharper > coeffs / 4);
     as__plan_free(&p);
     as_scene_free(&s);
 }
@@ -524,6 +707,8 @@ int main(void)
         cmocka_unit_test(test_precision_and_splitting),
         cmocka_unit_test(test_split_halves),
         cmocka_unit_test(test_retrace_matches_reference),
+        cmocka_unit_test(test_retrace_from_slab),
+        cmocka_unit_test(test_coeff_err_bound),
         cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
