@@ -262,7 +262,8 @@ FUZZ_CFLAGS  := -std=c11 -g -O1 -Wall -Wextra -D_DEFAULT_SOURCE -Isrc \
                 -I$(BUILD)/gen $(shell pkg-config --cflags libpng 2>/dev/null) \
                 $(PKG_CFLAGS) -DAS_EXPANSION_BUDGET=30000000 -DAS_OCTREE_WORK_BUDGET=3e6
 FUZZ_LIBS    := $(shell pkg-config --libs libpng 2>/dev/null) $(FLINT_LIBS) -lm -lpthread
-FUZZ_GL_SRCS := renderer.c gl.c gl_shader.c gl_kernels.c gl_cache.c gl_build.c ctx_egl.c ctx_osmesa.c
+FUZZ_GL_SRCS := renderer.c gl.c gl_shader.c gl_kernels.c gl_cache.c gl_build.c ctx_egl.c ctx_osmesa.c \
+                ctx_lent.c
 # and without the certified renderer (FLINT is linked for the re-trace's
 # ball fall-back, src/exact_ray.c)
 FUZZ_NO_SRCS := $(FUZZ_GL_SRCS) exact.c exact_expand.c

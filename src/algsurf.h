@@ -461,6 +461,20 @@ typedef struct as_renderer_desc {
     const char *cache_dir;
     int no_cache;           /* nonzero (or $ALGSURF_NO_CACHE=1): never read
                                or write that cache                         */
+    /* For AS_BACKEND_CURRENT: GL contexts the caller lends the threads
+       that compile programs while a frame is planned (docs/DESIGN.md,
+       "Programs compiled on worker threads"); 0: none, the calling thread
+       compiles everything. Each shares objects with the current context
+       and is current nowhere; at most 4 are used, each by one thread,
+       which binds it with make_current(make_current_user, context) and
+       releases it with make_current(make_current_user, NULL) before
+       as_renderer_destroy returns. make_current returns 0 on success and
+       may be called from any thread. The array is copied; the contexts
+       must outlive the renderer. */
+    void *const *build_contexts;
+    int build_context_count;
+    int (*make_current)(void *user, void *context);
+    void *make_current_user;
 } as_renderer_desc;
 
 /* Singularity detection (docs/DESIGN.md, "Singularities"). */

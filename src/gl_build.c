@@ -142,6 +142,8 @@ as_status as__builder_create(as_ctx *ctx, const as_gl *gl,
     b->glsl_dir = glsl_dir;
     b->strict = strict;
     b->want = ctx && ctx->create_shared ? workers_wanted() : 0;
+    if (ctx && ctx->max_shared) /* lent contexts: no more threads */
+        b->want = AS_MIN(b->want, ctx->max_shared);
     pthread_mutex_init(&b->lock, NULL);
     pthread_cond_init(&b->work, NULL);
     pthread_cond_init(&b->done, NULL);

@@ -35,6 +35,8 @@ typedef struct program_set {
 
 struct as_renderer {
     as_ctx *ctx;            /* NULL for AS_BACKEND_CURRENT */
+    as_ctx *lent;           /* AS_BACKEND_CURRENT: the caller's build
+                               contexts (ctx_lent.c), or NULL          */
     as_gl gl;
     char *glsl_dir;
     int debug;
@@ -224,6 +226,17 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
             return as__fail(AS_ERR_ARG, "AS_BACKEND_CURRENT needs get_proc");
         }
         r->backend = "current";
+        if (d.build_context_count &&
+            (st = as__ctx_lent(d.build_contexts, d.build_context_count,
+                               d.make_current, d.make_current_user,
+                               d.debug, &r->lent)) != AS_OK) {
+            as_renderer_destroy(r);
+            return st;
+        }
+    } else if (d.build_context_count) {
+        as_renderer_destroy(r);
+        return as__fail(AS_ERR_ARG, "build_contexts are for "
+                        "AS_BACKEND_CURRENT");
     } else {
         if ((st = open_context(&d, &r->ctx)) != AS_OK) {
             as_renderer_destroy(r);
@@ -238,8 +251,9 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
         return st;
     }
     as__pcache_init(&r->pcache, &r->gl, d.cache_dir, d.no_cache);
-    if ((st = as__builder_create(r->ctx, &r->gl, &r->pcache, r->glsl_dir,
-                                 r->debug, &r->builder)) != AS_OK) {
+    if ((st = as__builder_create(r->ctx ? r->ctx : r->lent, &r->gl,
+                                 &r->pcache, r->glsl_dir, r->debug,
+                                 &r->builder)) != AS_OK) {
         as_renderer_destroy(r);
         return st;
     }
@@ -294,6 +308,8 @@ void as_renderer_destroy(as_renderer *r)
     }
     if (r->ctx)
         r->ctx->destroy(r->ctx);
+    if (r->lent) /* its workers' contexts went with the builder */
+        r->lent->destroy(r->lent);
     free(r->glsl_dir);
     as__plan_free(&r->plan);
     as__pool_destroy(r->pool);
