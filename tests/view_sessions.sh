@@ -246,6 +246,40 @@ for f in ranged:4.9 unranged:4.95; do
     fi
 done
 
+# ---- F: programs compiled on the renderer's threads, in a context the
+# viewer lends it, against all on the window's thread: with every cache
+# off, the first frame and the frame after switching to a surface of
+# another degree are the same pictures ----
+cat >"$tmp/f.script.in" <<'EOF'
+wait-refined
+ui off
+screenshot @T@/f0-NAME.png
+key E
+key CTRL+U
+type x^2 + y^2 + z^2 - 1
+key ENTER
+expect-no-error
+wait-refined
+screenshot @T@/f1-NAME.png
+print-build
+quit
+EOF
+for t in 0 1; do
+    sed "s/NAME/$t/" "$tmp/f.script.in" >"$tmp/f$t.script.in"
+    ALGSURF_NO_CACHE=1 MESA_SHADER_CACHE_DISABLE=true \
+    ALGSURF_BUILD_THREADS=$t session "f$t" 640x480 \
+        "$top/surfaces/kummer.surf" --size 160x120
+done
+grep -qx "build contexts: 0 lent, 0 bound" "$tmp/f0.out" ||
+    bad "serial build: $(cat "$tmp/f0.out")"
+grep -qx "build contexts: 1 lent, 1 bound" "$tmp/f1.out" ||
+    bad "the lent build context was not used: $(cat "$tmp/f1.out")"
+for k in 0 1; do
+    [ -f "$tmp/f$k-0.png" ] && [ -f "$tmp/f$k-1.png" ] &&
+        same "frame $k built on a worker" "f$k-0" "f$k-1" 0 0 160 120
+done
+differ "the switch to the sphere" f0-1 f1-1 0 0 160 120
+
 # ---- D: refusals that need a window ----
 # xexpect NAME STATUS WORD ARGS...: under Xvfb, the exit status and, for
 # a failure, a message with WORD in it.

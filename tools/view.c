@@ -9,6 +9,7 @@
 #include <dirent.h>
 #include <getopt.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -680,7 +681,10 @@ static void glfw_error(int code, const char *desc)
     snprintf(glfw_msg, sizeof glfw_msg, "%s", desc);
 }
 
-static GLFWwindow *open_window(int w, int h, int fullscreen)
+/* A window with a 4.5 (else 4.3) core context: full screen, or hidden and
+ * sharing objects with `share` (NULL: neither). */
+static GLFWwindow *open_window(int w, int h, int fullscreen,
+                               GLFWwindow *share)
 {
     static const int versions[2][2] = {{4, 5}, {4, 3}};
     GLFWmonitor *mon = fullscreen ? glfwGetPrimaryMonitor() : NULL;
@@ -697,13 +701,56 @@ static GLFWwindow *open_window(int w, int h, int fullscreen)
         glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
         glfwWindowHint(GLFW_DEPTH_BITS, 0);
         glfwWindowHint(GLFW_STENCIL_BITS, 0);
+        if (share)
+            glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
         GLFWwindow *win = glfwCreateWindow(w, h, "algsurf-view", mode ? mon
                                                                       : NULL,
-                                           NULL);
+                                           share);
         if (win)
             return win;
     }
     return NULL;
+}
+
+/* How many build contexts to lend the renderer: $ALGSURF_BUILD_THREADS
+ * if it is a count (0: none, programs are built on this thread), else
+ * one fewer than the cores -- the renderer's own rule for its threads
+ * (docs/DESIGN.md, "Programs compiled on worker threads"). */
+static int build_contexts_wanted(void)
+{
+    const char *env = getenv("ALGSURF_BUILD_THREADS");
+    char *end = NULL;
+    long n = env && *env ? strtol(env, &end, 10) : -1;
+    if (!end || *end || n < 0)
+        n = sysconf(_SC_NPROCESSORS_ONLN) - 1;
+    return n < 0 ? 0 : n > VIEW_BUILD_MAX ? VIEW_BUILD_MAX : (int)n;
+}
+
+/* Hidden windows sharing the main window's objects, made here on the
+ * main thread (GLFW creates windows only there); as many as can be made,
+ * none on failure: the renderer then builds its programs serially. */
+static void open_build_contexts(viewer *v)
+{
+    int want = build_contexts_wanted();
+    while (v->nbuild < want) {
+        GLFWwindow *w = open_window(16, 16, 0, v->win);
+        if (!w)
+            break;
+        v->build_win[v->nbuild++] = w;
+    }
+    glfwMakeContextCurrent(v->win);
+}
+
+/* The renderer's make_current for a build context (from its threads;
+ * GLFW allows that from any thread). */
+static int bind_build_context(void *user, void *context)
+{
+    viewer *v = user;
+    glfwMakeContextCurrent(context);
+    if (!context)
+        return 0;
+    atomic_fetch_add(&v->build_binds, 1);
+    return glfwGetCurrentContext() == context ? 0 : -1;
 }
 
 /* GLFW hands out function pointers; the loaders want void *. */
@@ -722,15 +769,20 @@ static int open_viewer(viewer *v, int w, int h)
     if (!glfwInit())
         return cli_fail(EXIT_RENDER, "cannot start GLFW (is there a display?): "
                     "%s", glfw_msg);
-    if (!(v->win = open_window(w, h, v->o->kiosk)))
+    if (!(v->win = open_window(w, h, v->o->kiosk, NULL)))
         return cli_fail(EXIT_RENDER, "cannot open a window with an OpenGL 4.5 "
                     "or 4.3 core context: %s", glfw_msg);
     glfwMakeContextCurrent(v->win);
     const char *missing = ui_gl_load(&v->gl, get_proc);
     if (missing)
         return cli_fail(EXIT_RENDER, "GL function %s is missing", missing);
+    open_build_contexts(v);
     as_renderer_desc desc = {.backend = AS_BACKEND_CURRENT,
-                             .get_proc = get_proc};
+                             .get_proc = get_proc,
+                             .build_contexts = (void *const *)v->build_win,
+                             .build_context_count = v->nbuild,
+                             .make_current = bind_build_context,
+                             .make_current_user = v};
     if (as_renderer_create(&desc, &v->r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
     v->gl.GenFramebuffers(1, &v->fbo);
@@ -751,7 +803,9 @@ static void close_viewer(viewer *v)
         ui_destroy(&v->ui);
         if (v->fbo)
             v->gl.DeleteFramebuffers(1, &v->fbo);
-        as_renderer_destroy(v->r);
+        as_renderer_destroy(v->r); /* it has released the build contexts */
+        for (int i = 0; i < v->nbuild; i++)
+            glfwDestroyWindow(v->build_win[i]);
         glfwDestroyWindow(v->win);
     }
     glfwTerminate();

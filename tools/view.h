@@ -30,6 +30,8 @@ typedef struct view_opts {
 
 struct script;
 
+#define VIEW_BUILD_MAX 4 /* the renderer uses at most 4 build contexts */
+
 typedef struct viewer {
     GLFWwindow *win;
     as_renderer *r;
@@ -93,6 +95,12 @@ typedef struct viewer {
 
     struct script *script;
     int quit;
+
+    /* hidden windows whose contexts share the main one's objects, lent
+       to the renderer's program-building threads (view.c) */
+    GLFWwindow *build_win[VIEW_BUILD_MAX];
+    int nbuild;
+    _Atomic int build_binds; /* contexts the renderer's threads bound */
 } viewer;
 
 enum { DRAG_NONE, DRAG_TURN, DRAG_PAN, DRAG_SLIDER };

@@ -293,6 +293,18 @@ static int do_print_gl(viewer *v, script *s, step *st)
     return ST_DONE;
 }
 
+/* The build contexts lent to the renderer and how many of them its
+ * threads have bound so far (none: the programs were built serially). */
+static int do_print_build(viewer *v, script *s, step *st)
+{
+    (void)s;
+    (void)st;
+    printf("build contexts: %d lent, %d bound\n", v->nbuild,
+           v->build_binds);
+    fflush(stdout);
+    return ST_DONE;
+}
+
 static int do_expect_error(viewer *v, script *s, step *st)
 {
     int want = strcmp(st->name, "expect-error") == 0;
@@ -432,6 +444,7 @@ static const step_kind kinds[] = {
     {"screenshot", do_screenshot, 0, 0, 1},
     {"print-camera", do_print_camera, 0, 0, 0},
     {"print-gl", do_print_gl, 0, 0, 0},
+    {"print-build", do_print_build, 0, 0, 0},
     {"expect-error", do_expect_error, 0, 0, 0},
     {"expect-no-error", do_expect_error, 0, 0, 0},
     {"bench-still", do_bench_view, 1, 1, 0},
