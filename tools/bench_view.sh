@@ -52,3 +52,35 @@ echo "Slider move to the updated frame (Kummer quartic, mu, 512²):"
 echo "$out" | sed -n 's/^bench-param mu: /  /p'
 echo "Showing a drawn frame (blit, widgets, swap; 512²):"
 echo "$out" | sed -n 's/^bench-overlay: /  /p'
+
+# A cold first frame (every cache off): from the viewer's start to its
+# exit after one full-quality frame of Chmutov 16 at 512², the programs
+# compiled on the window's thread (ALGSURF_BUILD_THREADS=0) against the
+# renderer's threads in the contexts the viewer lends it (one fewer than
+# the cores, at least one); the two alternate, 3 runs each, in one X server.
+workers=$(($(getconf _NPROCESSORS_ONLN) - 1))
+[ "$workers" -ge 1 ] || workers=1
+cat >"$tmp/cold.sh" <<EOF
+for i in 1 2 3; do
+    for t in 0 $workers; do
+        t0=\$(date +%s%N)
+        ALGSURF_NO_CACHE=1 MESA_SHADER_CACHE_DISABLE=true \\
+        ALGSURF_BUILD_THREADS=\$t "$view" surfaces/chmutov16.surf \\
+            --size 512x512 --frames 1 >/dev/null || echo "failed \$t"
+        echo "\$t \$(( (\$(date +%s%N) - t0) / 1000000 ))"
+    done
+done
+EOF
+xvfb-run -a -f "$tmp/xauth" -s "-screen 0 1200x1200x24" sh "$tmp/cold.sh" \
+    >"$tmp/cold.out"
+# "median M, best B" of the runs with THREADS
+med() {
+    awk -v t="$1" '$1 == t { print $2 }' "$tmp/cold.out" | sort -n |
+        awk '{ v[NR] = $1 } END { print "median " v[2] ", best " v[1] }'
+}
+grep failed "$tmp/cold.out" >&2
+echo
+echo "Cold first frame (Chmutov 16, 512², caches off; 3 runs each, ms;" \
+     "load average $(cut -d' ' -f1 /proc/loadavg)):"
+echo "  programs built on the window's thread: $(med 0)"
+echo "  on $workers build thread(s) in lent contexts: $(med "$workers")"
