@@ -461,20 +461,24 @@ typedef struct as_renderer_desc {
     const char *cache_dir;
     int no_cache;           /* nonzero (or $ALGSURF_NO_CACHE=1): never read
                                or write that cache                         */
-    /* For AS_BACKEND_CURRENT: GL contexts the caller lends the threads
-       that compile programs while a frame is planned (docs/DESIGN.md,
-       "Programs compiled on worker threads"); 0: none, the calling thread
-       compiles everything. Each shares objects with the current context
-       and is current nowhere; at most 4 are used, each by one thread,
-       which binds it with make_current(make_current_user, context) and
-       releases it with make_current(make_current_user, NULL) before
-       as_renderer_destroy returns. make_current returns 0 on success and
-       may be called from any thread. The array is copied; the contexts
-       must outlive the renderer. */
-    void *const *build_contexts;
-    int build_context_count;
+    /* For AS_BACKEND_CURRENT: GL contexts the application lends the
+       threads that compile programs while a frame is planned
+       (docs/DESIGN.md, "Programs compiled on worker threads"); NULL
+       build_context_create: none, the calling thread compiles
+       everything. The first time a frame must compile programs and the
+       renderer starts such threads (at most 4), it calls
+       build_context_create(build_user) once per thread, on the drawing
+       thread inside as_renderer_draw: a new context sharing the current
+       one's objects, current nowhere, the current one left current; NULL
+       if none can be made. Each thread binds one with
+       make_current(build_user, context), which returns 0 on success, and
+       releases it with make_current(build_user, NULL). as_renderer_destroy
+       ends the threads, then calls build_context_destroy(build_user,
+       context) for each context on the calling thread. */
+    void *(*build_context_create)(void *user);
+    void (*build_context_destroy)(void *user, void *context);
     int (*make_current)(void *user, void *context);
-    void *make_current_user;
+    void *build_user;
 } as_renderer_desc;
 
 /* Singularity detection (docs/DESIGN.md, "Singularities"). */

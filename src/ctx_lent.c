@@ -1,12 +1,15 @@
 /*
  * Lent contexts: the build contexts an application that owns its context
- * (AS_BACKEND_CURRENT) lends the renderer (as_renderer_desc.build_contexts),
- * handed out as the shared contexts of the program builder's workers
- * (gl_build.c) in place of the EGL or OSMesa contexts a renderer with a
- * context of its own creates.
+ * (AS_BACKEND_CURRENT) makes for the renderer
+ * (as_renderer_desc.build_context_create), handed out as the shared
+ * contexts of the program builder's workers (gl_build.c) in place of the
+ * EGL or OSMesa contexts a renderer with a context of its own creates.
+ * They are made only when the builder first starts its workers, so a
+ * frame whose programs come from the cache costs nothing more.
  *
- * Ownership: the caller owns the GL contexts; the lender owns its record
- * of them and, per worker, the as_ctx that binds one. A slot is taken and
+ * Ownership: the application makes and destroys the GL contexts, when the
+ * lender asks, on the renderer's thread; the lender owns its record of
+ * them and, per worker, the as_ctx that binds one. A slot is taken and
  * given back under the lender's lock, by the worker's thread.
  */
 #include "gl_internal.h"
@@ -15,8 +18,11 @@
 #include <stdlib.h>
 
 typedef struct lender {
-    void *contexts[AS_BUILD_MAX_WORKERS]; /* copied from the desc */
+    /* made by the application, written before the workers start */
+    void *contexts[AS_BUILD_MAX_WORKERS];
     int n;
+    void *(*create)(void *user);
+    void (*destroy)(void *user, void *context);
     int (*make_current)(void *user, void *context);
     void *user;
     pthread_mutex_t lock;
@@ -105,26 +111,37 @@ static as_status lender_make_current(as_ctx *c)
                     "renderer's context");
 }
 
+/* On the builder's calling thread: up to n contexts (fewer if the
+ * application cannot make more). */
+static int lender_prepare(as_ctx *c, int n)
+{
+    lender *p = c->impl;
+    n = AS_MIN(n, AS_BUILD_MAX_WORKERS);
+    while (p->n < n) {
+        void *ctx = p->create(p->user);
+        if (!ctx)
+            break;
+        p->contexts[p->n++] = ctx;
+    }
+    return p->n;
+}
+
 static void lender_destroy(as_ctx *c)
 {
     lender *p = c->impl;
+    for (int i = 0; i < p->n; i++)
+        p->destroy(p->user, p->contexts[i]);
     pthread_mutex_destroy(&p->lock);
     free(p);
     free(c);
 }
 
-as_status as__ctx_lent(void *const *contexts, int n,
-                       int (*make_current)(void *user, void *context),
-                       void *user, int debug, as_ctx **out)
+as_status as__ctx_lent(const as_renderer_desc *d, as_ctx **out)
 {
     *out = NULL;
-    if (n < 0 || (n > 0 && (!contexts || !make_current)))
-        return as__fail(AS_ERR_ARG, "build_context_count %d needs %s", n,
-                        n < 0 ? "to be 0 or more"
-                              : "build_contexts and make_current");
-    for (int i = 0; i < n; i++)
-        if (!contexts[i])
-            return as__fail(AS_ERR_ARG, "build_contexts[%d] is NULL", i);
+    if (!d->build_context_destroy || !d->make_current)
+        return as__fail(AS_ERR_ARG, "build_context_create needs "
+                        "build_context_destroy and make_current");
     as_ctx *c = calloc(1, sizeof *c);
     lender *p = calloc(1, sizeof *p);
     if (!c || !p) {
@@ -132,14 +149,14 @@ as_status as__ctx_lent(void *const *contexts, int n,
         free(p);
         return as__fail(AS_ERR_NOMEM, "out of memory");
     }
-    *p = (lender){.n = AS_MIN(n, AS_BUILD_MAX_WORKERS),
-                  .make_current = make_current, .user = user};
-    for (int i = 0; i < p->n; i++)
-        p->contexts[i] = contexts[i];
+    *p = (lender){.create = d->build_context_create,
+                  .destroy = d->build_context_destroy,
+                  .make_current = d->make_current, .user = d->build_user};
     pthread_mutex_init(&p->lock, NULL);
     *c = (as_ctx){.name = "lent", .make_current = lender_make_current,
                   .destroy = lender_destroy, .create_shared = lender_take,
-                  .impl = p, .debug = debug, .max_shared = p->n};
+                  .prepare_shared = lender_prepare, .impl = p,
+                  .debug = d->debug};
     *out = c;
     return AS_OK;
 }

@@ -142,8 +142,6 @@ as_status as__builder_create(as_ctx *ctx, const as_gl *gl,
     b->glsl_dir = glsl_dir;
     b->strict = strict;
     b->want = ctx && ctx->create_shared ? workers_wanted() : 0;
-    if (ctx && ctx->max_shared) /* lent contexts: no more threads */
-        b->want = AS_MIN(b->want, ctx->max_shared);
     pthread_mutex_init(&b->lock, NULL);
     pthread_cond_init(&b->work, NULL);
     pthread_cond_init(&b->done, NULL);
@@ -168,9 +166,12 @@ void as__builder_destroy(as_builder *b)
 }
 
 /* Start the workers, once (a thread that cannot be created is left out:
- * the calling thread builds instead). */
+ * the calling thread builds instead); contexts an application lends are
+ * made first, here on the calling thread, no more threads than them. */
 static void start_workers(as_builder *b)
 {
+    if (b->started < b->want && b->ctx->prepare_shared) /* lent contexts */
+        b->want = b->ctx->prepare_shared(b->ctx, b->want);
     while (b->started < b->want &&
            pthread_create(&b->threads[b->started], NULL, worker_main, b) == 0) {
         b->started++;

@@ -101,7 +101,9 @@ struct as_ctx {
      * buffers, textures), made current on the calling thread, which may
      * be another thread than ctx's; destroy it on that thread. */
     as_status (*create_shared)(as_ctx *ctx, as_ctx **out);
-    int max_shared;    /* contexts create_shared can lend at once; 0: any */
+    /* NULL, or: on the builder's calling thread, before its workers start,
+     * make up to n contexts for create_shared; how many were made. */
+    int (*prepare_shared)(as_ctx *ctx, int n);
     void *impl;
     int debug;                           /* created with the debug flag */
 };
@@ -118,13 +120,12 @@ extern _Thread_local as_ctx *as__ctx_current;
 as_status as__ctx_egl_device(int debug, int allow_software, as_ctx **out);
 as_status as__ctx_egl_surfaceless(int debug, as_ctx **out);
 as_status as__ctx_osmesa(int debug, as_ctx **out);
-/* The caller's build contexts of as_renderer_desc (ctx_lent.c): no
- * context itself, only create_shared, which binds a free one of them on
- * the calling thread (at most AS_BUILD_MAX_WORKERS are used). AS_ERR_ARG
- * for a negative count or a missing context or callback. */
-as_status as__ctx_lent(void *const *contexts, int n,
-                       int (*make_current)(void *user, void *context),
-                       void *user, int debug, as_ctx **out);
+/* The application's build contexts of as_renderer_desc (ctx_lent.c): no
+ * context itself; prepare_shared has the application make them (at most
+ * AS_BUILD_MAX_WORKERS), create_shared binds a free one on the calling
+ * thread, destroy has the application destroy them. AS_ERR_ARG for a
+ * missing callback. */
+as_status as__ctx_lent(const as_renderer_desc *d, as_ctx **out);
 
 /* ---- what the shaders share with the C code ---- */
 

@@ -35,8 +35,8 @@ typedef struct program_set {
 
 struct as_renderer {
     as_ctx *ctx;            /* NULL for AS_BACKEND_CURRENT */
-    as_ctx *lent;           /* AS_BACKEND_CURRENT: the caller's build
-                               contexts (ctx_lent.c), or NULL          */
+    as_ctx *lent;           /* AS_BACKEND_CURRENT: the application's
+                               build contexts (ctx_lent.c), or NULL    */
     as_gl gl;
     char *glsl_dir;
     int debug;
@@ -226,16 +226,14 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
             return as__fail(AS_ERR_ARG, "AS_BACKEND_CURRENT needs get_proc");
         }
         r->backend = "current";
-        if (d.build_context_count &&
-            (st = as__ctx_lent(d.build_contexts, d.build_context_count,
-                               d.make_current, d.make_current_user,
-                               d.debug, &r->lent)) != AS_OK) {
+        if (d.build_context_create &&
+            (st = as__ctx_lent(&d, &r->lent)) != AS_OK) {
             as_renderer_destroy(r);
             return st;
         }
-    } else if (d.build_context_count) {
+    } else if (d.build_context_create) {
         as_renderer_destroy(r);
-        return as__fail(AS_ERR_ARG, "build_contexts are for "
+        return as__fail(AS_ERR_ARG, "build_context_create is for "
                         "AS_BACKEND_CURRENT");
     } else {
         if ((st = open_context(&d, &r->ctx)) != AS_OK) {
@@ -288,6 +286,12 @@ void as_renderer_destroy(as_renderer *r)
     if (!r)
         return;
     as__builder_destroy(r->builder); /* the workers' contexts first */
+    /* The application's build contexts, released by the workers, go
+     * before the programs they linked are deleted: the other way round,
+     * Mesa 22.3's llvmpipe crashed in the next draw of the share group
+     * (tests/test_lend.c draws again after this). */
+    if (r->lent)
+        r->lent->destroy(r->lent);
     /* The GL objects belong to this renderer's context. */
     if (r->gl.DeleteProgram && make_current(r) == AS_OK) {
         for (int i = 0; i < r->nprogs; i++)
@@ -308,8 +312,6 @@ void as_renderer_destroy(as_renderer *r)
     }
     if (r->ctx)
         r->ctx->destroy(r->ctx);
-    if (r->lent) /* its workers' contexts went with the builder */
-        r->lent->destroy(r->lent);
     free(r->glsl_dir);
     as__plan_free(&r->plan);
     as__pool_destroy(r->pool);

@@ -1,8 +1,9 @@
-/* Build contexts lent by the application (as_renderer_desc.build_contexts):
- * with AS_BACKEND_CURRENT the renderer's threads compile programs in the
- * caller's shared contexts, and those programs draw the picture of a
- * serial build. The test owns its contexts: EGL surfaceless, one current
- * on this thread as "the application's", and two sharing its objects. */
+/* Build contexts lent by the application
+ * (as_renderer_desc.build_context_create): with AS_BACKEND_CURRENT the
+ * renderer's threads compile programs in shared contexts the application
+ * makes, and those programs draw the picture of a serial build. The test
+ * is the application: an EGL surfaceless context current on this thread,
+ * and contexts sharing its objects made on request. */
 #include "util.h"
 #include "gl_internal.h"
 
@@ -14,16 +15,16 @@
 
 #define SIZE 64
 #define NPIX (SIZE * SIZE * 4)
-#define NLENT 2
-
 typedef struct fixture {
     EGLDisplay dpy;
-    EGLContext main, lent[NLENT];
+    EGLContext main;
     as_scene scene;
+    char cache[64];
     pthread_t main_thread;
     pthread_mutex_t lock;
-    int binds, releases, off_main; /* calls of the callback */
-    int refuse;                    /* nonzero: every bind fails */
+    /* calls of the callbacks; create and destroy off the main thread */
+    int creates, destroys, binds, releases, off_main, create_off_main;
+    int refuse_bind, refuse_create; /* nonzero: they fail */
 } fixture;
 
 static void *proc(const char *name)
@@ -46,7 +47,7 @@ static int lend_bind(void *user, void *context)
         f->releases++;
     if (!pthread_equal(pthread_self(), f->main_thread))
         f->off_main++;
-    int refuse = f->refuse && context;
+    int refuse = f->refuse_bind && context;
     pthread_mutex_unlock(&f->lock);
     if (refuse)
         return -1;
@@ -62,6 +63,27 @@ static EGLContext core_context(EGLDisplay dpy, EGLContext share)
                       EGL_CONTEXT_OPENGL_PROFILE_MASK,
                       EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
     return eglCreateContext(dpy, EGL_NO_CONFIG_KHR, share, attrs);
+}
+
+static void *create(void *user)
+{
+    fixture *f = user;
+    f->create_off_main |= !pthread_equal(pthread_self(), f->main_thread);
+    assert_true(eglGetCurrentContext() == f->main);
+    if (f->refuse_create)
+        return NULL;
+    EGLContext c = core_context(f->dpy, f->main);
+    assert_true(c != EGL_NO_CONTEXT);
+    f->creates++;
+    return c;
+}
+
+static void destroy(void *user, void *context)
+{
+    fixture *f = user;
+    f->create_off_main |= !pthread_equal(pthread_self(), f->main_thread);
+    f->destroys++;
+    eglDestroyContext(f->dpy, (EGLContext)context);
 }
 
 static int setup(void **state)
@@ -87,13 +109,11 @@ static int setup(void **state)
     if (!eglInitialize(f.dpy, NULL, NULL) || !eglBindAPI(EGL_OPENGL_API))
         return -1;
     f.main = core_context(f.dpy, EGL_NO_CONTEXT);
-    for (int i = 0; i < NLENT; i++)
-        f.lent[i] = core_context(f.dpy, f.main);
-    for (int i = 0; i < NLENT; i++)
-        if (f.lent[i] == EGL_NO_CONTEXT)
-            return -1;
     if (f.main == EGL_NO_CONTEXT ||
         !eglMakeCurrent(f.dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, f.main))
+        return -1;
+    snprintf(f.cache, sizeof f.cache, "/tmp/algsurf-lend-test-XXXXXX");
+    if (!mkdtemp(f.cache))
         return -1;
     *state = &f;
     return 0;
@@ -106,50 +126,58 @@ static int teardown(void **state)
     if (f->dpy) {
         eglMakeCurrent(f->dpy, EGL_NO_SURFACE, EGL_NO_SURFACE,
                        EGL_NO_CONTEXT);
-        for (int i = 0; i < NLENT; i++)
-            eglDestroyContext(f->dpy, f->lent[i]);
         eglDestroyContext(f->dpy, f->main);
         eglTerminate(f->dpy);
+        char cmd[128];
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", f->cache);
+        if (system(cmd) != 0)
+            return -1;
     }
     pthread_mutex_destroy(&f->lock);
     return 0;
 }
 
-static as_renderer_desc current_desc(fixture *f, int nlent)
+/* lend: whether to offer build contexts */
+static as_renderer_desc current_desc(fixture *f, int lend)
 {
     return (as_renderer_desc){.backend = AS_BACKEND_CURRENT,
                               .get_proc = proc, .no_cache = 1,
-                              .build_contexts = (void *const *)f->lent,
-                              .build_context_count = nlent,
-                              .make_current = lend_bind,
-                              .make_current_user = f};
+                              .cache_dir = f->cache,
+                              .build_context_create = lend ? create : NULL,
+                              .build_context_destroy = destroy,
+                              .make_current = lend_bind, .build_user = f};
 }
 
-/* One frame, cache off, with `nlent` lent contexts and
- * ALGSURF_BUILD_THREADS=threads; *workers: the jobs the renderer's
- * worker threads ran. */
-static void render(fixture *f, int nlent, const char *threads,
-                   uint8_t *rgba, int *workers)
+static void reset_counts(fixture *f)
 {
-    as_renderer_desc d = current_desc(f, nlent);
+    f->creates = f->destroys = f->binds = f->releases = 0;
+    f->off_main = f->create_off_main = 0;
+}
+
+/* One frame with ALGSURF_BUILD_THREADS=threads, contexts offered or not,
+ * the program cache off unless `cached`; *workers: the jobs the
+ * renderer's worker threads ran. Every context made is destroyed, on
+ * this thread. */
+static as_render_stats render(fixture *f, int lend, const char *threads,
+                              int cached, uint8_t *rgba, int *workers)
+{
+    as_renderer_desc d = current_desc(f, lend);
+    d.no_cache = !cached;
     as_renderer *r = NULL;
+    reset_counts(f);
     setenv("ALGSURF_BUILD_THREADS", threads, 1);
     TU_OK(as_renderer_create(&d, &r));
     unsetenv("ALGSURF_BUILD_THREADS");
     as_render_stats st;
     TU_OK(as_renderer_draw(r, &f->scene, SIZE, SIZE, NULL, &st));
-    assert_true(st.programs_built > 0);
-    assert_int_equal(st.programs_loaded, 0);
     TU_OK(as_renderer_read(r, rgba, NULL));
     *workers = as__renderer_worker_jobs(r);
     as_renderer_destroy(r);
     /* the application's context is current again for its own use */
     assert_true(eglGetCurrentContext() == f->main);
-}
-
-static void reset_counts(fixture *f)
-{
-    f->binds = f->releases = f->off_main = 0;
+    assert_int_equal(f->destroys, f->creates);
+    assert_int_equal(f->create_off_main, 0);
+    return st;
 }
 
 /* Programs built by the renderer's threads in lent contexts draw the
@@ -162,15 +190,16 @@ static void test_lent_equals_serial(void **state)
         skip();
     static uint8_t serial[NPIX], lent[NPIX];
     int workers;
-    reset_counts(f);
-    render(f, 0, "2", serial, &workers);
+    render(f, 0, "2", 0, serial, &workers);
     assert_int_equal(workers, 0);
     assert_int_equal(f->binds + f->releases, 0);
-    render(f, NLENT, "2", lent, &workers);
+    as_render_stats st = render(f, 1, "2", 0, lent, &workers);
+    assert_int_equal(st.programs_loaded, 0);
     assert_true(workers >= 1);
-    assert_int_equal(f->binds, NLENT);
-    assert_int_equal(f->releases, NLENT);
-    assert_int_equal(f->off_main, 2 * NLENT);
+    assert_int_equal(f->creates, 2);
+    assert_int_equal(f->binds, 2);
+    assert_int_equal(f->releases, 2);
+    assert_int_equal(f->off_main, 4);
     assert_memory_equal(lent, serial, NPIX);
     /* the sphere is on it: not one colour throughout */
     int differ = 0;
@@ -179,41 +208,52 @@ static void test_lent_equals_serial(void **state)
     assert_true(differ);
 }
 
-/* No more threads than lent contexts, and none with
- * ALGSURF_BUILD_THREADS=0. */
-static void test_threads_bounded(void **state)
+/* Contexts are made only for threads the renderer starts: as many as
+ * ALGSURF_BUILD_THREADS says, none for 0, and none when every program
+ * comes from the program cache. */
+static void test_contexts_made_when_needed(void **state)
 {
     fixture *f = *state;
     if (!f->dpy)
         skip();
-    static uint8_t rgba[NPIX];
+    static uint8_t rgba[NPIX], cached[NPIX];
     int workers;
-    reset_counts(f);
-    render(f, 1, "4", rgba, &workers);
+    render(f, 1, "1", 0, rgba, &workers);
+    assert_int_equal(f->creates, 1);
     assert_int_equal(f->binds, 1);
-    assert_int_equal(f->releases, 1);
-    reset_counts(f);
-    render(f, NLENT, "0", rgba, &workers);
+    render(f, 1, "0", 0, rgba, &workers);
     assert_int_equal(workers, 0);
-    assert_int_equal(f->binds, 0);
+    assert_int_equal(f->creates + f->binds, 0);
+    render(f, 1, "1", 1, rgba, &workers); /* fills the cache */
+    as_render_stats st = render(f, 1, "1", 1, cached, &workers);
+    assert_int_equal(st.programs_built, 0);
+    assert_true(st.programs_loaded > 0);
+    assert_int_equal(f->creates + f->binds, 0);
+    assert_memory_equal(cached, rgba, NPIX);
 }
 
-/* Contexts that cannot be made current: the calling thread builds
+/* Contexts that cannot be made or bound: the calling thread builds
  * everything, and the picture is the same. */
-static void test_refused_bind_builds_serially(void **state)
+static void test_refusals_build_serially(void **state)
 {
     fixture *f = *state;
     if (!f->dpy)
         skip();
     static uint8_t serial[NPIX], refused[NPIX];
     int workers;
-    render(f, 0, "0", serial, &workers);
-    reset_counts(f);
-    f->refuse = 1;
-    render(f, NLENT, "2", refused, &workers);
-    f->refuse = 0;
+    render(f, 0, "0", 0, serial, &workers);
+    f->refuse_bind = 1;
+    render(f, 1, "2", 0, refused, &workers);
+    f->refuse_bind = 0;
     assert_int_equal(workers, 0);
-    assert_int_equal(f->binds, NLENT);
+    assert_int_equal(f->creates, 2);
+    assert_int_equal(f->binds, 2);
+    assert_memory_equal(refused, serial, NPIX);
+    f->refuse_create = 1;
+    render(f, 1, "2", 0, refused, &workers);
+    f->refuse_create = 0;
+    assert_int_equal(workers, 0);
+    assert_int_equal(f->creates + f->binds, 0);
     assert_memory_equal(refused, serial, NPIX);
 }
 
@@ -224,19 +264,16 @@ static void test_bad_desc(void **state)
     if (!f->dpy)
         skip();
     as_renderer *r = NULL;
-    as_renderer_desc d = current_desc(f, NLENT);
+    as_renderer_desc d = current_desc(f, 1);
     d.make_current = NULL;
     assert_int_equal(as_renderer_create(&d, &r), AS_ERR_ARG);
     assert_non_null(strstr(as_error_message(), "make_current"));
     assert_null(r);
-    d = current_desc(f, -1);
-    assert_int_equal(as_renderer_create(&d, &r), AS_ERR_ARG);
-    void *none[1] = {NULL};
     d = current_desc(f, 1);
-    d.build_contexts = none;
+    d.build_context_destroy = NULL;
     assert_int_equal(as_renderer_create(&d, &r), AS_ERR_ARG);
-    assert_non_null(strstr(as_error_message(), "build_contexts[0]"));
-    d = current_desc(f, NLENT);
+    assert_non_null(strstr(as_error_message(), "build_context_destroy"));
+    d = current_desc(f, 1);
     d.backend = AS_BACKEND_OSMESA;
     assert_int_equal(as_renderer_create(&d, &r), AS_ERR_ARG);
     assert_non_null(strstr(as_error_message(), "AS_BACKEND_CURRENT"));
@@ -247,8 +284,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_lent_equals_serial),
-        cmocka_unit_test(test_threads_bounded),
-        cmocka_unit_test(test_refused_bind_builds_serially),
+        cmocka_unit_test(test_contexts_made_when_needed),
+        cmocka_unit_test(test_refusals_build_serially),
         cmocka_unit_test(test_bad_desc),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, setup, teardown));

@@ -270,9 +270,9 @@ for t in 0 1; do
     ALGSURF_BUILD_THREADS=$t session "f$t" 640x480 \
         "$top/surfaces/kummer.surf" --size 160x120
 done
-grep -qx "build contexts: 0 lent, 0 bound" "$tmp/f0.out" ||
+grep -qx "build contexts: 0 made, 0 bound" "$tmp/f0.out" ||
     bad "serial build: $(cat "$tmp/f0.out")"
-grep -qx "build contexts: 1 lent, 1 bound" "$tmp/f1.out" ||
+grep -qx "build contexts: 1 made, 1 bound" "$tmp/f1.out" ||
     bad "the lent build context was not used: $(cat "$tmp/f1.out")"
 for k in 0 1; do
     [ -f "$tmp/f$k-0.png" ] && [ -f "$tmp/f$k-1.png" ] &&

@@ -56,7 +56,7 @@ echo "$out" | sed -n 's/^bench-overlay: /  /p'
 # A cold first frame (every cache off): from the viewer's start to its
 # exit after one full-quality frame of Chmutov 16 at 512², the programs
 # compiled on the window's thread (ALGSURF_BUILD_THREADS=0) against the
-# renderer's threads in the contexts the viewer lends it (one fewer than
+# renderer's threads in contexts the viewer makes for it (one fewer than
 # the cores, at least one); the two alternate, 3 runs each, in one X server.
 workers=$(($(getconf _NPROCESSORS_ONLN) - 1))
 [ "$workers" -ge 1 ] || workers=1
@@ -83,4 +83,4 @@ echo
 echo "Cold first frame (Chmutov 16, 512², caches off; 3 runs each, ms;" \
      "load average $(cut -d' ' -f1 /proc/loadavg)):"
 echo "  programs built on the window's thread: $(med 0)"
-echo "  on $workers build thread(s) in lent contexts: $(med "$workers")"
+echo "  on $workers build thread(s) in the viewer's shared contexts: $(med "$workers")"

@@ -712,33 +712,26 @@ static GLFWwindow *open_window(int w, int h, int fullscreen,
     return NULL;
 }
 
-/* How many build contexts to lend the renderer: $ALGSURF_BUILD_THREADS
- * if it is a count (0: none, programs are built on this thread), else
- * one fewer than the cores -- the renderer's own rule for its threads
- * (docs/DESIGN.md, "Programs compiled on worker threads"). */
-static int build_contexts_wanted(void)
+/* A build context for the renderer's threads, when it starts them: a
+ * hidden window sharing the main one's objects (GLFW makes windows only
+ * on the main thread, which is the renderer's); NULL if none can be made,
+ * and the renderer then builds on this thread. */
+static void *make_build_context(void *user)
 {
-    const char *env = getenv("ALGSURF_BUILD_THREADS");
-    char *end = NULL;
-    long n = env && *env ? strtol(env, &end, 10) : -1;
-    if (!end || *end || n < 0)
-        n = sysconf(_SC_NPROCESSORS_ONLN) - 1;
-    return n < 0 ? 0 : n > VIEW_BUILD_MAX ? VIEW_BUILD_MAX : (int)n;
+    viewer *v = user;
+    GLFWwindow *w = v->nbuild < VIEW_BUILD_MAX ? open_window(16, 16, 0,
+                                                             v->win)
+                                               : NULL;
+    if (w)
+        v->nbuild++;
+    glfwMakeContextCurrent(v->win);
+    return w;
 }
 
-/* Hidden windows sharing the main window's objects, made here on the
- * main thread (GLFW creates windows only there); as many as can be made,
- * none on failure: the renderer then builds its programs serially. */
-static void open_build_contexts(viewer *v)
+static void destroy_build_context(void *user, void *context)
 {
-    int want = build_contexts_wanted();
-    while (v->nbuild < want) {
-        GLFWwindow *w = open_window(16, 16, 0, v->win);
-        if (!w)
-            break;
-        v->build_win[v->nbuild++] = w;
-    }
-    glfwMakeContextCurrent(v->win);
+    (void)user;
+    glfwDestroyWindow(context);
 }
 
 /* The renderer's make_current for a build context (from its threads;
@@ -776,13 +769,12 @@ static int open_viewer(viewer *v, int w, int h)
     const char *missing = ui_gl_load(&v->gl, get_proc);
     if (missing)
         return cli_fail(EXIT_RENDER, "GL function %s is missing", missing);
-    open_build_contexts(v);
     as_renderer_desc desc = {.backend = AS_BACKEND_CURRENT,
                              .get_proc = get_proc,
-                             .build_contexts = (void *const *)v->build_win,
-                             .build_context_count = v->nbuild,
+                             .build_context_create = make_build_context,
+                             .build_context_destroy = destroy_build_context,
                              .make_current = bind_build_context,
-                             .make_current_user = v};
+                             .build_user = v};
     if (as_renderer_create(&desc, &v->r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
     v->gl.GenFramebuffers(1, &v->fbo);
@@ -803,9 +795,7 @@ static void close_viewer(viewer *v)
         ui_destroy(&v->ui);
         if (v->fbo)
             v->gl.DeleteFramebuffers(1, &v->fbo);
-        as_renderer_destroy(v->r); /* it has released the build contexts */
-        for (int i = 0; i < v->nbuild; i++)
-            glfwDestroyWindow(v->build_win[i]);
+        as_renderer_destroy(v->r); /* and its build contexts */
         glfwDestroyWindow(v->win);
     }
     glfwTerminate();

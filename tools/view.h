@@ -96,9 +96,8 @@ typedef struct viewer {
     struct script *script;
     int quit;
 
-    /* hidden windows whose contexts share the main one's objects, lent
-       to the renderer's program-building threads (view.c) */
-    GLFWwindow *build_win[VIEW_BUILD_MAX];
+    /* hidden windows made for the renderer's program-building threads
+       (view.c), which it destroys */
     int nbuild;
     _Atomic int build_binds; /* contexts the renderer's threads bound */
 } viewer;

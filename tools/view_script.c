@@ -293,13 +293,13 @@ static int do_print_gl(viewer *v, script *s, step *st)
     return ST_DONE;
 }
 
-/* The build contexts lent to the renderer and how many of them its
- * threads have bound so far (none: the programs were built serially). */
+/* The build contexts made for the renderer and how many times its
+ * threads have bound one (none: the programs were built serially). */
 static int do_print_build(viewer *v, script *s, step *st)
 {
     (void)s;
     (void)st;
-    printf("build contexts: %d lent, %d bound\n", v->nbuild,
+    printf("build contexts: %d made, %d bound\n", v->nbuild,
            v->build_binds);
     fflush(stdout);
     return ST_DONE;
