@@ -101,6 +101,9 @@ struct as_ctx {
      * buffers, textures), made current on the calling thread, which may
      * be another thread than ctx's; destroy it on that thread. */
     as_status (*create_shared)(as_ctx *ctx, as_ctx **out);
+    /* NULL, or: on the builder's calling thread, before its workers start,
+     * make up to n contexts for create_shared; how many were made. */
+    int (*prepare_shared)(as_ctx *ctx, int n);
     void *impl;
     int debug;                           /* created with the debug flag */
 };
@@ -117,6 +120,12 @@ extern _Thread_local as_ctx *as__ctx_current;
 as_status as__ctx_egl_device(int debug, int allow_software, as_ctx **out);
 as_status as__ctx_egl_surfaceless(int debug, as_ctx **out);
 as_status as__ctx_osmesa(int debug, as_ctx **out);
+/* The application's build contexts of as_renderer_desc (ctx_lent.c): no
+ * context itself; prepare_shared has the application make them (at most
+ * AS_BUILD_MAX_WORKERS), create_shared binds a free one on the calling
+ * thread, destroy has the application destroy them. AS_ERR_ARG for a
+ * missing callback. */
+as_status as__ctx_lent(const as_renderer_desc *d, as_ctx **out);
 
 /* ---- what the shaders share with the C code ---- */
 

@@ -9,6 +9,7 @@
 #include <dirent.h>
 #include <getopt.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -680,7 +681,10 @@ static void glfw_error(int code, const char *desc)
     snprintf(glfw_msg, sizeof glfw_msg, "%s", desc);
 }
 
-static GLFWwindow *open_window(int w, int h, int fullscreen)
+/* A window with a 4.5 (else 4.3) core context: full screen, or hidden and
+ * sharing objects with `share` (NULL: neither). */
+static GLFWwindow *open_window(int w, int h, int fullscreen,
+                               GLFWwindow *share)
 {
     static const int versions[2][2] = {{4, 5}, {4, 3}};
     GLFWmonitor *mon = fullscreen ? glfwGetPrimaryMonitor() : NULL;
@@ -697,13 +701,49 @@ static GLFWwindow *open_window(int w, int h, int fullscreen)
         glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
         glfwWindowHint(GLFW_DEPTH_BITS, 0);
         glfwWindowHint(GLFW_STENCIL_BITS, 0);
+        if (share)
+            glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
         GLFWwindow *win = glfwCreateWindow(w, h, "algsurf-view", mode ? mon
                                                                       : NULL,
-                                           NULL);
+                                           share);
         if (win)
             return win;
     }
     return NULL;
+}
+
+/* A build context for the renderer's threads, when it starts them: a
+ * hidden window sharing the main one's objects (GLFW makes windows only
+ * on the main thread, which is the renderer's); NULL if none can be made,
+ * and the renderer then builds on this thread. */
+static void *make_build_context(void *user)
+{
+    viewer *v = user;
+    GLFWwindow *w = v->nbuild < VIEW_BUILD_MAX ? open_window(16, 16, 0,
+                                                             v->win)
+                                               : NULL;
+    if (w)
+        v->nbuild++;
+    glfwMakeContextCurrent(v->win);
+    return w;
+}
+
+static void destroy_build_context(void *user, void *context)
+{
+    (void)user;
+    glfwDestroyWindow(context);
+}
+
+/* The renderer's make_current for a build context (from its threads;
+ * GLFW allows that from any thread). */
+static int bind_build_context(void *user, void *context)
+{
+    viewer *v = user;
+    glfwMakeContextCurrent(context);
+    if (!context)
+        return 0;
+    atomic_fetch_add(&v->build_binds, 1);
+    return glfwGetCurrentContext() == context ? 0 : -1;
 }
 
 /* GLFW hands out function pointers; the loaders want void *. */
@@ -722,7 +762,7 @@ static int open_viewer(viewer *v, int w, int h)
     if (!glfwInit())
         return cli_fail(EXIT_RENDER, "cannot start GLFW (is there a display?): "
                     "%s", glfw_msg);
-    if (!(v->win = open_window(w, h, v->o->kiosk)))
+    if (!(v->win = open_window(w, h, v->o->kiosk, NULL)))
         return cli_fail(EXIT_RENDER, "cannot open a window with an OpenGL 4.5 "
                     "or 4.3 core context: %s", glfw_msg);
     glfwMakeContextCurrent(v->win);
@@ -730,7 +770,11 @@ static int open_viewer(viewer *v, int w, int h)
     if (missing)
         return cli_fail(EXIT_RENDER, "GL function %s is missing", missing);
     as_renderer_desc desc = {.backend = AS_BACKEND_CURRENT,
-                             .get_proc = get_proc};
+                             .get_proc = get_proc,
+                             .build_context_create = make_build_context,
+                             .build_context_destroy = destroy_build_context,
+                             .make_current = bind_build_context,
+                             .build_user = v};
     if (as_renderer_create(&desc, &v->r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
     v->gl.GenFramebuffers(1, &v->fbo);
@@ -751,7 +795,7 @@ static void close_viewer(viewer *v)
         ui_destroy(&v->ui);
         if (v->fbo)
             v->gl.DeleteFramebuffers(1, &v->fbo);
-        as_renderer_destroy(v->r);
+        as_renderer_destroy(v->r); /* and its build contexts */
         glfwDestroyWindow(v->win);
     }
     glfwTerminate();

@@ -30,6 +30,8 @@ typedef struct view_opts {
 
 struct script;
 
+#define VIEW_BUILD_MAX 4 /* the renderer uses at most 4 build contexts */
+
 typedef struct viewer {
     GLFWwindow *win;
     as_renderer *r;
@@ -93,6 +95,11 @@ typedef struct viewer {
 
     struct script *script;
     int quit;
+
+    /* hidden windows made for the renderer's program-building threads
+       (view.c), which it destroys */
+    int nbuild;
+    _Atomic int build_binds; /* contexts the renderer's threads bound */
 } viewer;
 
 enum { DRAG_NONE, DRAG_TURN, DRAG_PAN, DRAG_SLIDER };
