@@ -170,9 +170,12 @@ void as__builder_destroy(as_builder *b)
 }
 
 /* Start the workers, once (a thread that cannot be created is left out:
- * the calling thread builds instead). */
+ * the calling thread builds instead); contexts an application lends are
+ * made first, here on the calling thread, no more threads than them. */
 static void start_workers(as_builder *b)
 {
+    if (b->started < b->want && b->ctx->prepare_shared) /* lent contexts */
+        b->want = b->ctx->prepare_shared(b->ctx, b->want);
     while (b->started < b->want &&
            pthread_create(&b->threads[b->started], NULL, worker_main, b) == 0) {
         b->started++;

@@ -39,6 +39,7 @@ void as__plan_free(as_plan *p)
     free(p->scr);
     free(p->tout);
     free(p->occ);
+    free(p->foot);
     free(p->gmag);
     free(p->slabw);
     as__octree_free(&p->oct);
@@ -62,7 +63,8 @@ static void set4(float *d, double a, double b, double c, double e)
 static as_status plan_layout(as_plan *p, const as_frustum *fr,
                              const as_plan_opts *o)
 {
-    int k = o->tiles > 0 ? o->tiles : as__tiles_for_degree(p->deg);
+    int k = o->tiles > 0 ? o->tiles
+                         : as__tiles_for_frame(p->deg, fr->width, fr->height);
     /* at least 4 pixels a tile, at most 64 tiles a side */
     p->slabs = o->slabs > 0 ? AS_MIN(o->slabs, 16)
                             : as__slabs_for_degree(p->deg);
@@ -102,8 +104,34 @@ static uint64_t octree_key(const as_equation *eq, const as_clip *clip)
     return fnv(h, eq->poly.c, n * n * n) ^ (uint64_t)eq->poly.deg;
 }
 
-/* The octree of eq in clip (built once per equation and clip region: it
- * does not depend on the view), and the tiles fitted to it. */
+/* The octree's levels for this frame: by degree, and at degree 4 and
+ * below more while a cell's image stays at least a pixel block (8
+ * pixels) wide: the ray pass draws the blocks that the kept cells'
+ * images meet, so finer cells draw fewer pixels until they are about a
+ * block (docs/DESIGN.md, "Object-space bounds"). The clip region's
+ * bounding box's image gives the cells' size. */
+static int octree_levels(int d, const as_frustum *fr, const as_clip *clip)
+{
+    int base = as__octree_levels_for_degree(d);
+    if (d > 4 || clip->kind == AS_CLIP_NONE)
+        return base;
+    double box[6], rect[4], wlo, whi;
+    for (int i = 0; i < 3; i++) {
+        int sphere = clip->kind == AS_CLIP_SPHERE;
+        box[i] = sphere ? clip->center[i] - clip->radius : clip->lo[i];
+        box[3 + i] = sphere ? clip->center[i] + clip->radius : clip->hi[i];
+    }
+    as__cell_footprint(fr, box, rect, &wlo, &whi);
+    double side = fmax(rect[1] - rect[0], rect[3] - rect[2]);
+    if (!(side < 1e6)) /* the eye inside the box: cells of any size */
+        return AS_OCTREE_LEVELS;
+    int by_size = side > 16 ? (int)ceil(log2(side / 16)) : 0;
+    return AS_MAX(base, AS_MIN(AS_OCTREE_LEVELS, by_size));
+}
+
+/* The octree of eq in clip (built once per equation, clip region and
+ * level count: it does not depend on the view otherwise), and the tiles
+ * fitted to it. */
 static as_status fit_to_octree(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, const as_clip *clip,
                                int whole_depth, as__pool *pool)
@@ -116,22 +144,24 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
             p->occ[i] = ~(uint64_t)0;
         return AS_OK;
     }
-    uint64_t key = octree_key(eq, clip);
+    int levels = octree_levels(eq->poly.deg, fr, clip);
+    uint64_t key = octree_key(eq, clip) ^ ((uint64_t)levels << 56);
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;
-        as_status st = as__octree_build(
-            eq, clip, as__octree_levels_for_degree(eq->poly.deg), pool,
-            &p->oct);
+        as_status st = as__octree_build(eq, clip, levels, pool, &p->oct);
         if (st != AS_OK)
             return st;
         p->oct_built = 1;
         p->oct_key = key;
     }
-    if (!as__grow((void **)&p->occ, &p->occ_cap, nt * sizeof *p->occ))
+    if (!as__grow((void **)&p->occ, &p->occ_cap, nt * sizeof *p->occ) ||
+        !as__grow((void **)&p->foot, &p->foot_cap,
+                  AS_MAX(p->oct.ncells, 1) * 6 * sizeof *p->foot))
         return as__fail(AS_ERR_NOMEM, "out of memory");
     p->stats.octree_cells = p->oct.ncells;
-    return as__octree_fit_tiles(fr, &p->oct, p->tx, p->ty, p->tiles, p->occ);
+    return as__octree_fit_tiles(fr, &p->oct, p->tx, p->ty, p->tiles, p->occ,
+                                p->foot);
 }
 
 /* ---- slabs: each interpolated from f, split where float is in doubt ---- */
@@ -683,6 +713,22 @@ int as__tiles_for_degree(int d)
     return 8;
 }
 
+/* Tiles per side for a frame of width x height: up to degree 12 also
+ * enough for tiles of at most AS_TILE_PIXELS pixels a side, at most 16.
+ * Each tile's depth range is fitted to the octree cells its pyramid sees,
+ * so smaller tiles narrow the range of f along their rays: fewer
+ * uncertain pixels, and inactive tiles' pixel blocks left undrawn. Above
+ * degree 12 a tile's slabs cost more set-up than they save
+ * (docs/DESIGN.md, "Tiles and depth slabs"). */
+int as__tiles_for_frame(int d, int width, int height)
+{
+    int k = as__tiles_for_degree(d);
+    if (d > 12)
+        return k;
+    int side = AS_MAX(width, height);
+    return AS_MAX(k, AS_MIN(16, (side + AS_TILE_PIXELS - 1) / AS_TILE_PIXELS));
+}
+
 int as__slabs_for_degree(int d)
 {
     if (d <= 8)
@@ -698,8 +744,10 @@ int as__slabs_for_degree(int d)
  * few levels still drop tiles that see no surface. At degree 5 and 6 one
  * level more than elsewhere: the ray pass draws a third fewer pixels and
  * the Barth sextic's warm frame costs about a quarter less, for about
- * 40 ms more on the first frame (the octree is kept across frames;
- * docs/DESIGN.md, "The ray pass on llvmpipe"). From degree 7 the full
+ * 20 ms of one thread more on the first frame (the octree is kept across
+ * frames, and built by subdivision up to degree 6; docs/DESIGN.md, "The
+ * ray pass on llvmpipe", "The peer scenes' frame"; octree_levels adds
+ * levels at low degree on big images). From degree 7 the full
  * depth: with 4 levels the Chmutov surface of degree 8 in the default
  * sphere had 7 hits behind the first sheet instead of 4 (docs/DESIGN.md,
  * "Object-space bounds"). */
