@@ -86,12 +86,24 @@ REAL poly_err(int slot, int col, REAL bv[N])
 // same restriction of e bounds the restricted polygon's rounding (its
 // own rounding within POLY_ERR, as poly_err's). The factor covers the
 // rounding of these sums of non-negative terms.
+// Without COEFF_BOUND (programs whose uncertain pixels are only counted,
+// never traced again) e is poly_err for every coefficient: the bound
+// before, weaker but cheaper (no HA table, no restrictions of e).
+#if COEFF_BOUND
 void coeff_err(int slot, int col, REAL bv[N], out REAL e[N])
 {
     contract_abs_poly(column_base(slot, col), bv, e);
     for (int k = 0; k < N; k++)
         e[k] *= POLY_ERR * (1.0 + 4.0 * REAL(N) * EPS);
 }
+#else
+void coeff_err(int slot, int col, REAL bv[N], out REAL e[N])
+{
+    REAL b = poly_err(slot, col, bv);
+    for (int k = 0; k < N; k++)
+        e[k] = b;
+}
+#endif
 
 // The smallest |c_k| over k < kmax.
 REAL min_abs(REAL c[N], int kmax)
@@ -263,10 +275,14 @@ bool part_in_doubt(REAL c[N], REAL ta, REAL tb, REAL t, float wspan,
     bern_restrict(c, ta, hi, p);
     if (!near_in_doubt(min_abs(p, N), slot, col, bv))
         return false;
+#if COEFF_BOUND
     bern_restrict(e, ta, hi, ep);
+#else
+    ep = e; // a constant restricts to itself
+#endif
     if (!has_sign_change(p) && min_ratio(p, ep) > 1.0)
         return false;
-    return exclusion_near(p, ep, true, 1.0) < 2.0;
+    return exclusion_near(p, ep, COEFF_BOUND != 0, 1.0) < 2.0;
 }
 
 // Whether the answer t (tile coordinates, -1 for a miss) of the ray
@@ -308,9 +324,13 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
             if (!have_e)
                 coeff_err(slot, col, bv, e);
             have_e = true;
+#if COEFF_BOUND
             REAL er[N];
             bern_restrict(e, ta, tb, er);
             REAL es = min(poly_err(slot, col, bv), bern_eval(er, s));
+#else
+            REAL es = e[0];
+#endif
             sp = root_spread(cr, s, UNC_SPREAD_SHARE * es, quad);
             if (quad && sp * wper > REAL(UNC_SPREAD))
                 return true;

@@ -28,6 +28,7 @@ typedef struct as_gl_frame {
 
 typedef struct program_set {
     int deg, precision, method, full_pixel, rolled, sing;
+    int coeff_bound; /* the rounding bound per coefficient (COEFF_BOUND) */
     GLuint coeffs, raycast, edges, aa, blend, patch;
 } program_set;
 
@@ -392,7 +393,8 @@ static program_set *find_set(as_renderer *r, const program_set *key)
         program_set *p = &r->progs[i];
         if (p->deg == key->deg && p->precision == key->precision &&
             p->method == key->method && p->full_pixel == key->full_pixel &&
-            p->rolled == key->rolled && p->sing == key->sing)
+            p->rolled == key->rolled && p->sing == key->sing &&
+            p->coeff_bound == key->coeff_bound)
             return p;
     }
     if (r->nprogs == MAX_PROGRAMS) { /* drop the oldest */
@@ -415,10 +417,11 @@ static void set_defines(const program_set *p, char *defs, size_t size)
              "#define FULL_PIXEL %d\n#define SING %d\n"
              "#define SING_BRACKET %d\n#define SING_REFINE %d\n"
              "#define SING_KAPPA %.9g\n#define SING_COLOR vec4(%.3f, %.3f, "
-             "%.3f, 1.0)\n%s",
+             "%.3f, 1.0)\n#define COEFF_BOUND %d\n%s",
              p->deg, AS_MIN(4 * p->deg + 24, 96), p->method, p->full_pixel,
              p->sing, AS_SING_BRACKET, AS_SING_REFINE, AS_SING_KAPPA,
              AS_SING_COLOR_R, AS_SING_COLOR_G, AS_SING_COLOR_B,
+             p->coeff_bound,
              p->precision == AS_PRECISION_DOUBLE
                  ? "#define REAL double\n#define REAL_IS_DOUBLE 1\n"
                  : "#define REAL float\n");
@@ -1016,7 +1019,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     if (fd->nslots > 0) { /* column tables (CPU ones uploaded: sizes only) */
         gl->UseProgram(p->coeffs);
         gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
-        gl->Uniform1i(1, rin->on);
+        gl->Uniform1i(1, p->coeff_bound); /* the HA tables */
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw *
                             (as__plan_row_len(fd->deg) / 4));
         /* later passes read the tables as buffer textures */
@@ -1178,9 +1181,15 @@ static void frame_programs(const as_render_opts *o, int deg,
     int rolled = o->kernels == AS_KERNELS_AUTO
                      ? as__kernels_rolled(deg)
                      : o->kernels == AS_KERNELS_ROLLED;
+    /* the bound per coefficient pays where uncertain pixels are traced
+     * again (AUTO); float alone only counts them, with the cheaper bound
+     * (docs/DESIGN.md, "The bound per coefficient only where it pays") */
+    int coeff_bound = precision == AS_PRECISION_FLOAT &&
+                      o->precision == AS_PRECISION_AUTO;
     *key = (program_set){deg, precision, o->method,
                          o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
-                         (int)o->singularities, 0, 0, 0, 0, 0, 0};
+                         (int)o->singularities, coeff_bound,
+                         0, 0, 0, 0, 0, 0};
     /* the re-trace patches only in AUTO */
     *need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
             PROG_BIT(PROG_EDGES);

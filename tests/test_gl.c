@@ -426,9 +426,10 @@ static void test_coefficient_paths(void **state)
 /* Uncertain pixels: drawn in float, the Chmutov surface of degree 16 in
  * the default clip sphere has pixels whose control polygon comes within
  * its rounding bound of zero; forced float lists them and stops there,
- * AS_PRECISION_AUTO lists the same ones and traces them again in double,
- * and the two pictures differ at no other pixel. (default_clip checks
- * the AUTO picture against the reference.) */
+ * AS_PRECISION_AUTO lists those its sharper bound per coefficient still
+ * doubts (so no more than float's scalar bound does) and traces them
+ * again in double, and the pictures differ at no more pixels than that.
+ * (default_clip checks the AUTO picture against the reference.) */
 static void test_precision_auto(void **state)
 {
     (void)state;
@@ -458,7 +459,8 @@ static void test_precision_auto(void **state)
     assert_int_equal(sa.precision, AS_PRECISION_FLOAT);
     assert_true(sf.uncertain_pixels > 0);
     assert_int_equal(sf.retraced_pixels, 0);
-    assert_int_equal(sa.uncertain_pixels, sf.uncertain_pixels);
+    assert_true(sa.uncertain_pixels > 0);
+    assert_true(sa.uncertain_pixels <= sf.uncertain_pixels);
     assert_int_equal(sa.retraced_pixels, sa.uncertain_pixels);
     assert_true(differ <= sa.retraced_pixels);
     free(df);
