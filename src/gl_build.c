@@ -21,8 +21,10 @@
 
 #include <assert.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 struct as_builder {
@@ -47,11 +49,58 @@ struct as_builder {
     int quit;
 };
 
+/* Threads runnable at one moment, the caller among them: the fourth field
+ * of /proc/loadavg, "R/T", counts the running and runnable ones. -1 where
+ * it cannot be read (not Linux). */
+static long runnable_now(void)
+{
+    FILE *f = fopen("/proc/loadavg", "r");
+    long r = -1, t;
+    if (f) {
+        if (fscanf(f, "%*f %*f %*f %ld/%ld", &r, &t) != 2)
+            r = -1;
+        fclose(f);
+    }
+    return r;
+}
+
+/* Threads of other work runnable besides the caller: the least of a few
+ * samples 2 ms apart (one sample often catches a thread that is about to
+ * sleep again), or -1. Only a frame that compiles from source asks. */
+static long others_runnable(void)
+{
+    long least = -1;
+    for (int i = 0; i < 5; i++) {
+        long r = runnable_now();
+        if (r < 1)
+            return -1;
+        least = least < 0 || r - 1 < least ? r - 1 : least;
+        if (least == 0)
+            break;
+        nanosleep(&(struct timespec){0, 2000000}, NULL);
+    }
+    return least;
+}
+
+/* Whether other work keeps every core but the caller's busy now. The
+ * count of runnable threads says so at this moment; the one-minute load
+ * average, the fall-back, lags by about a minute, so that a first frame
+ * just after a busy spell (a benchmark's previous case) found no idle
+ * core that was there (docs/DESIGN.md). */
+static int cores_busy(long cores)
+{
+    long others = others_runnable();
+    double load;
+    if (others >= 0)
+        return others >= cores - 1;
+    return getloadavg(&load, 1) == 1 && load > cores - 0.5;
+}
+
 /* Workers to start: $ALGSURF_BUILD_THREADS (a count; anything else is
  * ignored), else one fewer than the cores (the calling thread plans the
- * frame and then builds too) -- but none while the other processes keep
- * the cores busy (a load average above cores - 1/2): on a saturated
- * machine the threads only share the same cores (docs/DESIGN.md). */
+ * frame and then builds too) -- but none while other work keeps the
+ * other cores busy (cores_busy): on a saturated machine the threads only
+ * share the same cores (docs/DESIGN.md). */
 static int workers_wanted(void)
 {
     const char *env = getenv("ALGSURF_BUILD_THREADS");
@@ -59,10 +108,7 @@ static int workers_wanted(void)
     long n = env && *env ? strtol(env, &end, 10) : -1;
     if (!end || *end || n < 0) {
         long cores = sysconf(_SC_NPROCESSORS_ONLN);
-        double load;
-        n = cores - 1;
-        if (getloadavg(&load, 1) == 1 && load > cores - 0.5)
-            n = 0;
+        n = cores_busy(cores) ? 0 : cores - 1;
     }
     return (int)AS_MAX(0, AS_MIN(n, AS_BUILD_MAX_WORKERS));
 }
