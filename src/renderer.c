@@ -1134,12 +1134,12 @@ static size_t hmag_bytes(const as_plan *pl)
 
 /* What the frame keeps in GPU memory: its buffers and the two targets. */
 static size_t gpu_bytes(const as_renderer *r, const as_plan *pl,
-                        size_t hsize, int aa_pixels)
+                        size_t hsize, size_t hasize, int aa_pixels)
 {
     size_t pixels = (size_t)r->fr.width * r->fr.height;
     return sizeof(as_gl_frame) +
            (size_t)pl->nslots * AS_PLAN_SLOT_FLOATS * sizeof(float) +
-           pl->g_bytes + 3 * hsize + hmag_bytes(pl) +
+           pl->g_bytes + 2 * hsize + hasize + hmag_bytes(pl) +
            (size_t)pl->tx * pl->ty * 4 +
            (16 + 4 * pixels) + (size_t)aa_pixels * 4 * 4 * sizeof(float) +
            AS_PLAN_MAX_SLABS * 16 + /* the samples' lists, two of them */
@@ -1296,7 +1296,9 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         scratch(r, AS_BIND_H, as__gl_table_bytes(hsize));
         scratch(r, AS_BIND_HU, as__gl_table_bytes(hsize));
     }
-    scratch(r, AS_BIND_HA, as__gl_table_bytes(hsize));
+    /* HA only where the programs read it (COEFF_BOUND); else a stub */
+    size_t hasize = p->coeff_bound ? hsize : 0;
+    scratch(r, AS_BIND_HA, as__gl_table_bytes(hasize));
     if ((st = attach_tables(r, pl)) != AS_OK)
         return st;
     scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
@@ -1317,7 +1319,7 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     st = run_passes(r, p, pl, &rin, !o->no_antialias, precond, stats,
                     o->profile);
     stats->t_gpu_ms = now_ms() - t3;
-    stats->gpu_bytes = gpu_bytes(r, pl, hsize, stats->aa_pixels);
+    stats->gpu_bytes = gpu_bytes(r, pl, hsize, hasize, stats->aa_pixels);
     return st;
 }
 
