@@ -21,13 +21,39 @@ fi
 # the end), never in the user's cache.
 ALGSURF_CACHE_DIR=$(mktemp -d) || exit 1
 export ALGSURF_CACHE_DIR
-trap 'rm -rf "$ALGSURF_CACHE_DIR"' EXIT
+runtmp=$(mktemp -d) || exit 1
+trap 'rm -rf "$ALGSURF_CACHE_DIR" "$runtmp"' EXIT
+# run_once_more NAME CMD...: run CMD, its output shown as it comes; its
+# exit status. LeakSanitizer's stop-the-world tracer can itself crash at a
+# process's exit ("Tracer caught signal 11", then "LeakSanitizer has
+# encountered a fatal error"), rarely (seen once, in the viewer's session
+# with a lent build context, every thread of ours joined): a fault of the
+# sanitizer runtime, not a leak report (a leak prints "detected memory
+# leaks"). A run that failed with that message and no leak report runs
+# once more, saying so; a second failure stands.
+run_once_more() {
+    rname=$1
+    shift
+    rlog=$runtmp/run.log
+    { "$@" 2>&1; echo $? >"$rlog.rc"; } | tee "$rlog"
+    rrc=$(cat "$rlog.rc")
+    if [ "$rrc" != 0 ] && [ "$rrc" != 77 ] &&
+        grep -q "LeakSanitizer has encountered a fatal error" "$rlog" &&
+        ! grep -q "LeakSanitizer: detected memory leaks" "$rlog"; then
+        echo "$rname: LeakSanitizer's tracer crashed at a process's exit" \
+            "(the sanitizer runtime's fault, not a leak); running it once more"
+        { "$@" 2>&1; echo $? >"$rlog.rc"; } | tee "$rlog"
+        rrc=$(cat "$rlog.rc")
+    fi
+    rm -f "$rlog" "$rlog.rc"
+    return "$rrc"
+}
 for t in "$build"/tests/test_*; do
     [ -x "$t" ] || continue
     n=$((n + 1))
     name=$(basename "$t")
     echo "== $name"
-    "$t"
+    run_once_more "$name" "$t"
     rc=$?
     # 77: every test skipped, for want of a GL back end (tests/util.h)
     if [ $rc = 77 ]; then
@@ -57,7 +83,7 @@ for s in tests/cli_*.sh; do
     n=$((n + 1))
     name=$(basename "$s")
     echo "== $name"
-    if ! sh "$s" "$build"; then
+    if ! run_once_more "$name" sh "$s" "$build"; then
         failed="$failed $name"
     fi
 done
