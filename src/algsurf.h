@@ -479,6 +479,16 @@ typedef struct as_renderer_desc {
     void (*build_context_destroy)(void *user, void *context);
     int (*make_current)(void *user, void *context);
     void *build_user;
+    /* Optional: the scene of the first frame and that frame's size
+       (first_width x first_height; 0: the scene's width and height). Its
+       object-space bounds (the octree, the largest part of a first
+       frame's plan) are then built on a thread of their own while the GL
+       context starts, and the first frame uses them if its equation,
+       clip region, view and size still give the same ones (the picture
+       is the same either way). The scene is copied: it may change or be
+       freed as soon as as_renderer_create returns. NULL: none. */
+    const as_scene *first_scene;
+    int first_width, first_height;
 } as_renderer_desc;
 
 /* Singularity detection (docs/DESIGN.md, "Singularities"). */

@@ -228,6 +228,14 @@ typedef struct as_octree {
     int valid;
 } as_octree;
 
+/* Degrees up to which the octree subdivides its parents' forms (octree.c):
+ * at degree 6 a parent's eight children cost 1.5 forms from f instead of 8
+ * (less those the sign samples keep); from degree 7 the forms of the big
+ * first cells are too ill-conditioned to subdivide (most children would
+ * need their own form) and the sign samples keep most cells for nothing
+ * (docs/DESIGN.md, "Object-space bounds"). */
+#define AS_OCTREE_SPLIT_MAX_DEGREE 6
+
 /* Most cells an octree keeps. */
 #define AS_OCTREE_MAX_CELLS 65536
 /* Depth bins per tile for the occupancy masks. */
@@ -539,6 +547,32 @@ void as__plan_free(as_plan *p);
 as_status as__plan_frame(as_plan *p, const as_equation *eq,
                          const as_frustum *fr, const as_clip *clip,
                          const as_plan_opts *opts);
+/* The key of the octree a frame of eq through fr in clip (resolved)
+ * uses, and its level count into *levels: two frames with the same key
+ * use the same octree. */
+uint64_t as__plan_octree_id(const as_equation *eq, const as_frustum *fr,
+                            const as_clip *clip, int *levels);
+/* Give p the octree o built for key (as__plan_octree_id), which the next
+ * frame with that key uses instead of building its own; o is left empty
+ * (p owns its cells). */
+void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key);
+
+/* ---- the first frame's octree built ahead (plan_ahead.c) ---- */
+
+/* The octree of a scene's first frame, built on a thread of its own while
+ * the caller goes on (as_renderer_create starts the GL context). */
+typedef struct as__plan_ahead as__plan_ahead;
+/* Start building the octree of a frame of scene at width x height: the
+ * scene's equation text, parameters, camera and clip region are copied,
+ * so the scene may change or go at once. *out is NULL where nothing is
+ * started (no equation text, no thread, out of memory): the first frame
+ * then builds its octree itself, as it would anyway. */
+void as__plan_ahead_start(const as_scene *scene, int width, int height,
+                          as__plan_ahead **out);
+/* Wait for a, give its octree to p if it was built (p may be NULL: the
+ * octree is dropped) and free a; a may be NULL. */
+void as__plan_ahead_finish(as__plan_ahead *a, as_plan *p);
+
 /* Reals per (i, j) row of a slot's coefficients: k in groups of four,
  * zero-padded (glsl/common.glsl's NQ). */
 int as__plan_row_len(int d);

@@ -786,14 +786,8 @@ static as_status build_split(const as_equation *eq, const as_clip *clip,
     return st;
 }
 
-/* Degrees up to which the octree subdivides its parents' forms: at degree
- * 6 a parent's eight children cost 1.5 forms from f instead of 8 (less
- * those the sign samples keep); from degree 7 the forms of the big first
- * cells are too ill-conditioned to subdivide (most children would need
- * their own form) and the sign samples keep most cells for nothing
- * (docs/DESIGN.md, "Object-space bounds"). */
-#define OCTREE_SPLIT_MAX_DEGREE 6
-
+/* Up to AS_OCTREE_SPLIT_MAX_DEGREE by subdivision, above it from samples
+ * and forms from f (internal.h says why). */
 as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
                            int max_level, as__pool *pool, as_octree *o)
 {
@@ -813,7 +807,7 @@ as_status as__octree_build(const as_equation *eq, const as_clip *clip_in,
     }
     int ncur = 1;
     root_box(&clip, cur, cur + 3);
-    as_status st = (d <= OCTREE_SPLIT_MAX_DEGREE ? build_split : build_sampled)(
+    as_status st = (d <= AS_OCTREE_SPLIT_MAX_DEGREE ? build_split : build_sampled)(
         eq, &clip, max_level, pool, &cur, &next, &ncur, o);
     free(next);
     if (st != AS_OK) {

@@ -129,6 +129,22 @@ static int octree_levels(int d, const as_frustum *fr, const as_clip *clip)
     return AS_MAX(base, AS_MIN(AS_OCTREE_LEVELS, by_size));
 }
 
+uint64_t as__plan_octree_id(const as_equation *eq, const as_frustum *fr,
+                            const as_clip *clip, int *levels)
+{
+    *levels = octree_levels(eq->poly.deg, fr, clip);
+    return octree_key(eq, clip) ^ ((uint64_t)*levels << 56);
+}
+
+void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key)
+{
+    as__octree_free(&p->oct);
+    p->oct = *o;
+    p->oct_key = key;
+    p->oct_built = 1;
+    memset(o, 0, sizeof *o);
+}
+
 /* The octree of eq in clip (built once per equation, clip region and
  * level count: it does not depend on the view otherwise), and the tiles
  * fitted to it. */
@@ -144,8 +160,8 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
             p->occ[i] = ~(uint64_t)0;
         return AS_OK;
     }
-    int levels = octree_levels(eq->poly.deg, fr, clip);
-    uint64_t key = octree_key(eq, clip) ^ ((uint64_t)levels << 56);
+    int levels;
+    uint64_t key = as__plan_octree_id(eq, fr, clip, &levels);
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;

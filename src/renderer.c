@@ -71,6 +71,7 @@ struct as_renderer {
     as_pcache pcache;
     as_builder *builder;    /* programs built on worker threads          */
     int warmup;             /* programs used once where they are built   */
+    as__plan_ahead *ahead;  /* the first frame's octree, being built     */
 };
 
 static double now_ms(void)
@@ -235,6 +236,14 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
         }
         memcpy(r->glsl_dir, d.glsl_dir, n);
     }
+    /* the first frame's octree, beside the context's start */
+    if (d.first_scene)
+        as__plan_ahead_start(d.first_scene,
+                             d.first_width ? d.first_width
+                                           : d.first_scene->width,
+                             d.first_height ? d.first_height
+                                            : d.first_scene->height,
+                             &r->ahead);
     as_status st;
     void *(*get_proc)(const char *) = d.get_proc;
     if (d.backend == AS_BACKEND_CURRENT) {
@@ -303,6 +312,7 @@ void as_renderer_destroy(as_renderer *r)
 {
     if (!r)
         return;
+    as__plan_ahead_finish(r->ahead, NULL);
     as__builder_destroy(r->builder); /* the workers' contexts first */
     /* The application's build contexts, released by the workers, go
      * before the programs they linked are deleted: the other way round,
@@ -1239,6 +1249,9 @@ static as_status plan_and_build(as_renderer *r, const as_scene *scene,
     keep_error(&e, programs_start(r, &key, need, &b));
     ensure_pool(r, o->threads);
     double t0 = now_ms();
+    /* the octree built ahead (while the programs load) */
+    as__plan_ahead_finish(r->ahead, pl);
+    r->ahead = NULL;
     as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
                        .precision = o->precision, .coeffs = o->coeffs,
                        .whole_depth = o->singularities != AS_SING_OFF,

@@ -798,6 +798,61 @@ static void test_two_renderers(void **state)
     two_renderers(AS_BACKEND_OSMESA, AS_BACKEND_OSMESA);
 }
 
+/* A renderer told its first frame's scene (desc.first_scene, whose
+ * octree it builds while its context starts) draws exactly the picture
+ * of one told nothing: the scene its first frame was told, freed right
+ * after as_renderer_create (the renderer keeps a copy); a first frame of
+ * another scene, or of another size, than it was told; and the frames
+ * after. Degree 2 and 4 (the octree's levels depend on the image size),
+ * 6 (cells split from their parents) and 8 (nothing built ahead). */
+static void first_scene(as_backend b, const char *told, const char *drawn,
+                        int told_size)
+{
+    static picture want, got;
+    as_scene s, t;
+    tu_load_surface(&s, drawn);
+    tu_load_surface(&t, told);
+    as_renderer *r = open_renderer(b);
+    draw_picture(r, &s);
+    TU_OK(as_renderer_read(r, want.rgba, want.depth));
+    as_renderer_destroy(r);
+    as_renderer_desc d = {.backend = b, .debug = 1, .first_scene = &t,
+                          .first_width = told_size,
+                          .first_height = told_size};
+    if (as_renderer_create(&d, &r) != AS_OK)
+        fail_msg("no renderer: %s", as_error_message());
+    as_scene_free(&t);
+    for (int frame = 0; frame < 2; frame++) {
+        draw_picture(r, &s);
+        TU_OK(as_renderer_read(r, got.rgba, got.depth));
+        if (memcmp(got.rgba, want.rgba, sizeof got.rgba) ||
+            memcmp(got.depth, want.depth, sizeof got.depth))
+            fail_msg("told %s at %d, drew %s: frame %d differs from the "
+                     "picture of a renderer told nothing", told, told_size,
+                     drawn, frame);
+    }
+    as_renderer_destroy(r);
+    as_scene_free(&s);
+}
+
+static void test_first_scene(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    static const char *const names[] = {"sphere.surf", "torus.surf",
+                                        "barth6.surf", "chmutov8.surf"};
+    for (int i = 0; i < 4; i++) {
+        first_scene(AS_BACKEND_EGL_SURFACELESS, names[i], names[i], TWO_SIZE);
+        first_scene(AS_BACKEND_OSMESA, names[i], names[i], TWO_SIZE);
+    }
+    first_scene(AS_BACKEND_EGL_SURFACELESS, "torus.surf", "sphere.surf",
+                TWO_SIZE);
+    first_scene(AS_BACKEND_EGL_SURFACELESS, "torus.surf", "torus.surf",
+                4 * TWO_SIZE);
+    /* no size told and none in the file: nothing built ahead */
+    first_scene(AS_BACKEND_EGL_SURFACELESS, "barth6.surf", "barth6.surf", 0);
+}
+
 /* The silhouette pass against an independent supersampling: a pixel's
  * 2x2 samples at +-1/4 pixel are the pixels (2p + i, 2q + j) of a picture
  * twice the size (the image's corner rays pass through pixel edges), so
@@ -890,6 +945,7 @@ int main(void)
         cmocka_unit_test(test_depth_contract),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_two_renderers),
+        cmocka_unit_test(test_first_scene),
         cmocka_unit_test(test_aa_samples),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, NULL, NULL));

@@ -445,11 +445,14 @@ static void one_tile_threads(int w, int h)
         setenv("LP_NUM_THREADS", "0", 0);
 }
 
-/* The GL renderer, made once for every frame (of img's size). */
-static int gpu_create(const options *o, const image *img, as_renderer **r)
+/* The GL renderer, made once for every frame (of img's size); the first
+ * frame's octree (of s) is built while its context starts. */
+static int gpu_create(const options *o, const as_scene *s, const image *img,
+                      as_renderer **r)
 {
     as_renderer_desc desc = {.backend = o->backend, .glsl_dir = o->glsl_dir,
-                             .debug = o->debug};
+                             .debug = o->debug, .first_scene = s,
+                             .first_width = img->w, .first_height = img->h};
     phase(PH_CONTEXT);
     one_tile_threads(img->w, img->h);
     if (as_renderer_create(&desc, r) != AS_OK)
@@ -714,7 +717,7 @@ int main(int argc, char **argv)
         rc = cli_fail(EXIT_RENDER, "out of memory for a %dx%d image", img.w,
                   img.h);
     else if (!o.cpu && !o.exact)
-        rc = gpu_create(&o, &img, &r);
+        rc = gpu_create(&o, &s, &img, &r);
     if (!rc)
         rc = o.sweep.frames ? run_sweep(&o, &s, &img, r)
                             : draw_frame(&o, &s, &img, r);
