@@ -26,25 +26,31 @@ trap 'rm -rf "$ALGSURF_CACHE_DIR" "$runtmp"' EXIT
 # run_once_more NAME CMD...: run CMD, its output shown as it comes; its
 # exit status. LeakSanitizer's stop-the-world tracer can itself crash at a
 # process's exit ("Tracer caught signal 11", then "LeakSanitizer has
-# encountered a fatal error"), rarely (seen once, in the viewer's session
-# with a lent build context, every thread of ours joined): a fault of the
-# sanitizer runtime, not a leak report (a leak prints "detected memory
-# leaks"). A run that failed with that message and no leak report runs
-# once more, saying so; a second failure stands.
+# encountered a fatal error"): a fault of the sanitizer runtime, known to
+# strike at random, not a leak report (a leak prints "detected memory
+# leaks"). Seen in two of three sanitizer runs of cli_view.sh, each time
+# in another of the viewer's sessions, every thread of ours joined. A run
+# that failed with that message and no leak report runs again, saying
+# so, at most twice; any other failure, or a third such one, stands.
 run_once_more() {
     rname=$1
     shift
     rlog=$runtmp/run.log
-    { "$@" 2>&1; echo $? >"$rlog.rc"; } | tee "$rlog"
-    rrc=$(cat "$rlog.rc")
-    if [ "$rrc" != 0 ] && [ "$rrc" != 77 ] &&
-        grep -q "LeakSanitizer has encountered a fatal error" "$rlog" &&
-        ! grep -q "LeakSanitizer: detected memory leaks" "$rlog"; then
-        echo "$rname: LeakSanitizer's tracer crashed at a process's exit" \
-            "(the sanitizer runtime's fault, not a leak); running it once more"
+    rtry=1
+    while :; do
         { "$@" 2>&1; echo $? >"$rlog.rc"; } | tee "$rlog"
         rrc=$(cat "$rlog.rc")
-    fi
+        if [ "$rtry" -ge 3 ] || [ "$rrc" = 0 ] || [ "$rrc" = 77 ] ||
+            ! grep -q "LeakSanitizer has encountered a fatal error" \
+                "$rlog" ||
+            grep -q "LeakSanitizer: detected memory leaks" "$rlog"; then
+            break
+        fi
+        rtry=$((rtry + 1))
+        echo "$rname: LeakSanitizer's tracer crashed at a process's exit" \
+            "(the sanitizer runtime's fault, not a leak); running it again" \
+            "(try $rtry of 3)"
+    done
     rm -f "$rlog" "$rlog.rc"
     return "$rrc"
 }
