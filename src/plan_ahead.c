@@ -69,6 +69,11 @@ void as__plan_ahead_start(const as_scene *scene, int width, int height,
     *out = NULL;
     if (!scene || !scene->source || width < 1 || height < 1)
         return;
+    /* a compiled equation above the degree: no thread for nothing (the
+     * thread checks the degree of its own copy in any case) */
+    if (scene->eq &&
+        as_equation_degree(scene->eq) > AS_OCTREE_SPLIT_MAX_DEGREE)
+        return;
     as__plan_ahead *a = calloc(1, sizeof *a);
     size_t n = strlen(scene->source) + 1;
     if (!a || !(a->source = malloc(n))) {

@@ -723,7 +723,7 @@ static void octree_ahead(const char *told, int tw, int th, const char *drawn)
     as__plan_ahead *a;
     as__plan_ahead_start(&t, tw, th, &a);
     as_scene_free(&t);
-    assert_non_null(a);
+    assert_int_equal(a != NULL, ahead);
     as_plan pa, pb;
     as__plan_init(&pa);
     as__plan_ahead_finish(a, &pa);
@@ -769,6 +769,24 @@ static void test_octree_ahead(void **state)
     tu_load_surface(&s, "torus.surf");
     as__plan_ahead_start(&s, 0, H, &a);
     assert_null(a);
+    /* above degree 6 a thread of its own would find nothing to build, but
+     * one that parses a changed text still checks its own copy's degree */
+    as_equation *e = s.eq;
+    s.eq = tu_parse("x^8 + y^8 + z^8 - 1");
+    as__plan_ahead_start(&s, W, H, &a);
+    assert_null(a);
+    as_equation_destroy(s.eq);
+    s.eq = NULL;
+    free(s.source);
+    s.source = strdup("x^8 + y^8 + z^8 - 1");
+    as__plan_ahead_start(&s, W, H, &a);
+    assert_non_null(a);
+    as_plan pc;
+    as__plan_init(&pc);
+    as__plan_ahead_finish(a, &pc);
+    assert_false(pc.oct_built);
+    as__plan_free(&pc);
+    s.eq = e;
     free(s.source);
     s.source = NULL;
     as__plan_ahead_start(&s, W, H, &a);
