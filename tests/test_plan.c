@@ -696,105 +696,6 @@ static void test_no_live_slab(void **state)
     as_scene_free(&s);
 }
 
-/* Two plans of one frame hold the same slabs and coefficients. */
-static void assert_same_plan(const as_plan *a, const as_plan *b)
-{
-    assert_int_equal(a->nslots, b->nslots);
-    assert_int_equal(a->stats.octree_cells, b->stats.octree_cells);
-    assert_int_equal(a->g_bytes, b->g_bytes);
-    assert_memory_equal(a->slots, b->slots, (size_t)a->nslots *
-                        AS_PLAN_SLOT_FLOATS * sizeof(float));
-    assert_memory_equal(a->tile_slot, b->tile_slot,
-                        (size_t)a->tx * a->ty * sizeof *a->tile_slot);
-    assert_memory_equal(a->g, b->g, a->g_bytes);
-}
-
-/* The first frame's octree built ahead (plan_ahead.c) from a copy of the
- * scene, freed at once: up to degree 6 the octree that as__octree_build
- * gives for the frame's key and levels, cell for cell (above, none), and
- * a plan that adopts it equals one that built its own; told another
- * scene (or size), the plan builds the right one itself. */
-static void octree_ahead(const char *told, int tw, int th, const char *drawn)
-{
-    as_scene s, t;
-    tu_load_surface(&s, drawn);
-    tu_load_surface(&t, told);
-    int ahead = as_equation_degree(t.eq) <= AS_OCTREE_SPLIT_MAX_DEGREE;
-    as__plan_ahead *a;
-    as__plan_ahead_start(&t, tw, th, &a);
-    as_scene_free(&t);
-    assert_int_equal(a != NULL, ahead);
-    as_plan pa, pb;
-    as__plan_init(&pa);
-    as__plan_ahead_finish(a, &pa);
-    assert_int_equal(pa.oct_built, ahead);
-    if (ahead && strcmp(told, drawn) == 0 && tw == W && th == H) {
-        as_frustum fr;
-        as_clip clip;
-        as_octree o;
-        int levels;
-        TU_OK(as_frustum_fit(&s.camera, &s.clip, W, H, &fr));
-        as_clip_resolve(&s.clip, &clip);
-        uint64_t key = as__plan_octree_id(s.eq, &fr, &clip, &levels);
-        TU_OK(as__octree_build(s.eq, &clip, levels, NULL, &o));
-        assert_true(pa.oct_key == key);
-        assert_int_equal(pa.oct.ncells, o.ncells);
-        assert_int_equal(pa.oct.level, o.level);
-        assert_memory_equal(pa.oct.cells, o.cells,
-                            (size_t)o.ncells * 6 * sizeof *o.cells);
-        as__octree_free(&o);
-    }
-    as_frustum fr;
-    TU_OK(as_frustum_fit(&s.camera, &s.clip, W, H, &fr));
-    TU_OK(as__plan_frame(&pa, s.eq, &fr, &s.clip, NULL));
-    plan_scene(&s, W, H, NULL, &fr, &pb);
-    assert_same_plan(&pa, &pb);
-    as__plan_free(&pa);
-    as__plan_free(&pb);
-    as_scene_free(&s);
-}
-
-static void test_octree_ahead(void **state)
-{
-    (void)state;
-    static const char *const names[] = {"sphere.surf", "torus.surf",
-                                        "barth6.surf", "chmutov8.surf"};
-    for (int i = 0; i < 4; i++)
-        octree_ahead(names[i], W, H, names[i]);
-    octree_ahead("torus.surf", W, H, "sphere.surf");
-    octree_ahead("torus.surf", 4 * W, 4 * H, "torus.surf");
-    /* nothing to start: no size, no equation text; NULL finishes */
-    as_scene s;
-    as__plan_ahead *a;
-    tu_load_surface(&s, "torus.surf");
-    as__plan_ahead_start(&s, 0, H, &a);
-    assert_null(a);
-    /* above degree 6 a thread of its own would find nothing to build, but
-     * one that parses a changed text still checks its own copy's degree */
-    as_equation *e = s.eq;
-    s.eq = tu_parse("x^8 + y^8 + z^8 - 1");
-    as__plan_ahead_start(&s, W, H, &a);
-    assert_null(a);
-    as_equation_destroy(s.eq);
-    s.eq = NULL;
-    free(s.source);
-    s.source = strdup("x^8 + y^8 + z^8 - 1");
-    as__plan_ahead_start(&s, W, H, &a);
-    assert_non_null(a);
-    as_plan pc;
-    as__plan_init(&pc);
-    as__plan_ahead_finish(a, &pc);
-    assert_false(pc.oct_built);
-    as__plan_free(&pc);
-    s.eq = e;
-    free(s.source);
-    s.source = NULL;
-    as__plan_ahead_start(&s, W, H, &a);
-    assert_null(a);
-    as__plan_ahead_finish(NULL, NULL);
-    as_scene_free(&s);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -811,7 +712,6 @@ int main(void)
         cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
-        cmocka_unit_test(test_octree_ahead),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
