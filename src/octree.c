@@ -22,20 +22,42 @@
 size_t as__cell_work_size(int d)
 {
     size_t n = (size_t)d + 1;
-    return n + n * n;
+    return 2 * n * n + n * n * n;
 }
 
-/* p(x) -> p(x0 + h s) for the coefficients a[0..len-1] of a line with
- * stride st (a Taylor shift by repeated synthetic division, then the
- * scaling). */
-static void shift_line(double *a, int len, ptrdiff_t st, double x0, double h)
+/*
+ * An axis of a cube c[(i n + j) n + k] (n = d + 1): its stride sa, and
+ * the strides s1 and s2 of the other two axes' indices (e1, e2), which
+ * pick a line. Every line gets the same sequence of operations as it
+ * would on its own (so the results are the same to the bit), but the
+ * innermost loops run across lines, which are independent, instead of
+ * along a line's own recurrence, where each step waits for the last
+ * (DESIGN.md, "Object-space bounds": the whole form 1.1-1.3x faster).
+ */
+typedef struct cube_axis {
+    ptrdiff_t sa, s1, s2;
+} cube_axis;
+
+/* p(x) -> p(x0 + h s) along axis a for the lines (e1, e2), e1 + e2 <= d,
+ * that hold monomials up to d - e1 - e2 (a Taylor shift by repeated
+ * synthetic division, then the scaling by h^m). */
+static void shift_axis(double *c, int d, cube_axis a, double x0, double h)
 {
-    for (int i = 0; i < len - 1; i++)
-        for (int j = len - 2; j >= i; j--)
-            a[j * st] += x0 * a[(j + 1) * st];
-    double s = 1;
-    for (int m = 0; m < len; m++, s *= h)
-        a[m * st] *= s;
+    for (int s = 0; s < d; s++)
+        for (int t = d - 1; t >= s; t--) {
+            /* lines whose length reaches t + 2 */
+            double *lo = c + t * a.sa, *up = lo + a.sa;
+            for (int e1 = 0; e1 <= d - t - 1; e1++)
+                for (int e2 = 0; e1 + e2 <= d - t - 1; e2++) {
+                    ptrdiff_t o = e1 * a.s1 + e2 * a.s2;
+                    lo[o] += x0 * up[o];
+                }
+        }
+    double hm = 1;
+    for (int m = 0; m <= d; m++, hm *= h)
+        for (int e1 = 0; e1 <= d - m; e1++)
+            for (int e2 = 0; e1 + e2 <= d - m; e2++)
+                c[m * a.sa + e1 * a.s1 + e2 * a.s2] *= hm;
 }
 
 /* w[i (d+1) + k] = C(i,k)/C(d,k) for k <= i <= d, built up by the ratio
@@ -52,42 +74,62 @@ static void bernstein_weights(int d, double *w)
     }
 }
 
-/* Monomial -> Bernstein coefficients of degree d for a line of stride st
- * whose monomials above `len - 1` are zero:
- * b_i = sum_{k <= min(i, len-1)} C(i,k)/C(d,k) a_k, with the weights w of
- * bernstein_weights. tmp holds d + 1. */
-static void bernstein_line(double *a, int len, ptrdiff_t st, int d,
-                           const double *w, double *tmp)
+/* Monomial -> Bernstein coefficients of degree d along each axis of the
+ * cube, from c into o: o_t = sum_{u <= min(t, top)} C(t,u)/C(d,u) c_u
+ * along a line, summed in order of u, with the weights w of
+ * bernstein_weights (wt: the same transposed), where top is the line's
+ * highest monomial. Along x the lines (j, k) hold monomials up to
+ * d - j - k (the other entries of o are left 0); once x is converted,
+ * along y the lines (i, k) up to d - k; along z all. */
+static void bernstein_x(int d, const double *w, const double *restrict c,
+                        double *restrict o)
 {
-    for (int i = 0; i <= d; i++) {
-        const double *wi = w + i * (d + 1);
-        double s = 0;
-        int kmax = AS_MIN(i, len - 1);
-        for (int k = 0; k <= kmax; k++)
-            s += wi[k] * a[k * st];
-        tmp[i] = s;
-    }
-    for (int i = 0; i <= d; i++)
-        a[i * st] = tmp[i];
+    int n = d + 1;
+    size_t n2 = (size_t)n * n;
+    memset(o, 0, n2 * n * sizeof *o);
+    for (int t = 0; t <= d; t++)
+        for (int u = 0; u <= t; u++) {
+            const double wtu = w[t * n + u];
+            for (int j = 0; j <= d - u; j++) {
+                const double *cu = c + u * n2 + j * n;
+                double *ot = o + t * n2 + j * n;
+                for (int k = 0; k <= d - u - j; k++)
+                    ot[k] += wtu * cu[k];
+            }
+        }
 }
 
-/* The shifted (and scaled) monomial coefficients of p over the cell, in
- * the cube layout of as_poly. */
-static void cell_monomials(const as_poly *p, const double lo[3],
-                           const double hi[3], double *c)
+static void bernstein_y(int d, const double *w, const double *restrict c,
+                        double *restrict o)
 {
-    int d = p->deg, n = d + 1;
-    memcpy(c, p->c, (size_t)n * n * n * sizeof *c);
-    const ptrdiff_t stride[3] = {(ptrdiff_t)n * n, n, 1};
-    for (int ax = 0; ax < 3; ax++) {
-        int a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
-        /* a line along ax at (e1, e2) holds monomials up to d - e1 - e2 */
-        for (int e1 = 0; e1 <= d; e1++)
-            for (int e2 = 0; e1 + e2 <= d; e2++) {
-                double *line = c + e1 * stride[a1] + e2 * stride[a2];
-                shift_line(line, d - e1 - e2 + 1, stride[ax], lo[ax],
-                           hi[ax] - lo[ax]);
+    int n = d + 1;
+    size_t n2 = (size_t)n * n;
+    memset(o, 0, n2 * n * sizeof *o);
+    for (int i = 0; i <= d; i++)
+        for (int t = 0; t <= d; t++)
+            for (int u = 0; u <= t; u++) {
+                const double wtu = w[t * n + u];
+                const double *cu = c + i * n2 + u * n;
+                double *ot = o + i * n2 + t * n;
+                for (int k = 0; k <= d - u; k++)
+                    ot[k] += wtu * cu[k];
             }
+}
+
+static void bernstein_z(int d, const double *wt, const double *restrict c,
+                        double *restrict o)
+{
+    int n = d + 1;
+    size_t lines = (size_t)n * n;
+    memset(o, 0, lines * n * sizeof *o);
+    for (size_t r = 0; r < lines; r++) {
+        const double *cl = c + r * n;
+        double *ol = o + r * n;
+        for (int u = 0; u <= d; u++) {
+            const double cu = cl[u], *wu = wt + u * n;
+            for (int t = u; t <= d; t++)
+                ol[t] += wu[t] * cu;
+        }
     }
 }
 
@@ -95,28 +137,28 @@ double as__cell_bernstein(const as_poly *p, const double lo[3],
                           const double hi[3], double *work, double *out)
 {
     int d = p->deg, n = d + 1;
-    double *tmp = work, *w = work + n;
+    ptrdiff_t n2 = (ptrdiff_t)n * n;
+    const cube_axis x = {n2, n, 1}, y = {n, n2, 1}, z = {1, n2, n};
+    double *w = work, *wt = work + n2, *c = work + 2 * n2;
     bernstein_weights(d, w);
+    for (int t = 0; t <= d; t++)
+        for (int u = 0; u <= d; u++)
+            wt[u * n + t] = u <= t ? w[t * n + u] : 0;
     /* The sum of the magnitudes of the shifted monomials: shifting the
      * magnitudes by |lo| (all terms >= 0) and summing is their value at
      * s = 1, one evaluation instead of a second shift. */
     double m = as__poly_eval_abs(p, fabs(lo[0]) + (hi[0] - lo[0]),
                                  fabs(lo[1]) + (hi[1] - lo[1]),
                                  fabs(lo[2]) + (hi[2] - lo[2]));
-    cell_monomials(p, lo, hi, out);
-    /* Along x the lines (j, k) hold monomials up to d - j - k; once x is
-     * converted, along y the lines (i, k) up to d - k; along z all. */
-    for (int j = 0; j <= d; j++)
-        for (int k = 0; j + k <= d; k++)
-            bernstein_line(out + j * n + k, d - j - k + 1, (ptrdiff_t)n * n,
-                           d, w, tmp);
-    for (int i = 0; i <= d; i++)
-        for (int k = 0; k <= d; k++)
-            bernstein_line(out + (size_t)i * n * n + k, d - k + 1, n, d, w,
-                           tmp);
-    for (int i = 0; i <= d; i++)
-        for (int j = 0; j <= d; j++)
-            bernstein_line(out + ((size_t)i * n + j) * n, n, 1, d, w, tmp);
+    /* The monomials of f in the cell's coordinates: a shift per axis (the
+     * exponents are triangular, i + j + k <= d, throughout). */
+    memcpy(c, p->c, (size_t)(n2 * n) * sizeof *c);
+    shift_axis(c, d, x, lo[0], hi[0] - lo[0]);
+    shift_axis(c, d, y, lo[1], hi[1] - lo[1]);
+    shift_axis(c, d, z, lo[2], hi[2] - lo[2]);
+    bernstein_x(d, w, c, out);
+    bernstein_y(d, w, out, c);
+    bernstein_z(d, wt, c, out);
     /* Each Bernstein coefficient is a combination of the shifted
      * monomials with weights in [0, 1]: its rounding, and that of the
      * shift, stay below a few (3d + 3) ulps of the sum of their
