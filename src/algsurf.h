@@ -527,6 +527,14 @@ typedef struct as_render_opts {
                                re-trace: 0 = one per online CPU (at most
                                32), 1 = the calling thread alone; the
                                picture is the same for any count          */
+    int draft;              /* nonzero: a frame of a moving slider or view.
+                               Where the frame needs a new octree (a new
+                               equation, parameter or clip region), it gets
+                               3 levels instead of up to 6: at degree 8-12
+                               its set-up takes about a tenth (under half at
+                               16), for more pixels traced again in double;
+                               an octree kept from an earlier frame of the
+                               equation serves as it is                   */
 } as_render_opts;
 
 typedef struct as_render_stats {

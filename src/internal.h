@@ -436,6 +436,9 @@ void *as__grow(void **p, size_t *cap, size_t need);
 /* Octree levels from degree 7 (one more at degree 5 and 6; the cell
  * budget by degree may stop it sooner). */
 #define AS_OCTREE_LEVELS 5
+/* Levels at most of an octree built for a draft frame (as_render_opts.
+ * draft; docs/DESIGN.md, "Draft frames"). */
+#define AS_OCTREE_DRAFT_LEVELS 3
 /* The rounding bound of a float ray polynomial in slab units (the slab
  * scaled to max |g| = 1): glsl/trace.glsl's POLY_ERR. */
 #define AS_FLOAT_POLY_ERR(d) (8.0 * ((d) + 1) * 1.2e-7)
@@ -461,6 +464,9 @@ typedef struct as_plan_opts {
     as__pool *pool;           /* the octree and the tiles on these
                                  threads; NULL: on the caller's alone (the
                                  plan is the same either way)             */
+    int draft;                /* nonzero: an octree built for this frame
+                                 gets AS_OCTREE_DRAFT_LEVELS levels at most
+                                 (as_render_opts.draft)                   */
 } as_plan_opts;
 
 /* One worker's scratch for the tiles' slabs (plan.c): the VFF's work

@@ -150,7 +150,7 @@ void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key)
  * fitted to it. */
 static as_status fit_to_octree(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, const as_clip *clip,
-                               int whole_depth, as__pool *pool)
+                               int whole_depth, int draft, as__pool *pool)
 {
     size_t nt = (size_t)p->tx * p->ty;
     if (whole_depth) { /* every depth bin of every tile, no octree */
@@ -162,6 +162,13 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
     }
     int levels;
     uint64_t key = as__plan_octree_id(eq, fr, clip, &levels);
+    if (draft && levels > AS_OCTREE_DRAFT_LEVELS &&
+        !(p->oct_built && p->oct_key == key)) {
+        /* a draft frame takes the kept full octree of its equation and
+         * clip region, else a coarse one (kept or built) */
+        key ^= (uint64_t)(levels ^ AS_OCTREE_DRAFT_LEVELS) << 56;
+        levels = AS_OCTREE_DRAFT_LEVELS;
+    }
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
         p->oct_built = 0;
@@ -701,8 +708,8 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
     p->precision = choose_precision(&o);
     p->stats.precision = p->precision;
     p->real = p->precision == AS_PRECISION_DOUBLE ? 8 : 4;
-    if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.pool)) !=
-            AS_OK ||
+    if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.draft,
+                            o.pool)) != AS_OK ||
         (st = compute_tiles(p, eq, &frc, o.pool)) != AS_OK)
         return st;
     p->h_bytes = (size_t)AS_MAX(p->nslots, 1) * p->tw * (p->deg + 1) *

@@ -1255,7 +1255,7 @@ static as_status plan_and_build(as_renderer *r, const as_scene *scene,
     as_plan_opts po = {.tiles = o->tiles, .slabs = o->slabs,
                        .precision = o->precision, .coeffs = o->coeffs,
                        .whole_depth = o->singularities != AS_SING_OFF,
-                       .pool = r->pool};
+                       .pool = r->pool, .draft = o->draft};
     as_status st = as__plan_frame(pl, scene->eq, &r->fr, clip, &po);
     keep_error(&e, st);
     if (st == AS_OK)

@@ -853,6 +853,68 @@ static void test_first_scene(void **state)
     first_scene(AS_BACKEND_EGL_SURFACELESS, "barth6.surf", "barth6.surf", 0);
 }
 
+/* A draft frame (as_render_opts.draft) after a parameter move builds a
+ * coarse octree: fewer cells, and the same picture as a full frame of a
+ * renderer of its own, within the golden tolerance (hits and misses,
+ * colours, depths); a draft frame after a full one keeps its octree. */
+static void test_draft_frame(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    enum { DW = 96, DH = 80, NP = DW * DH };
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    as_renderer *fresh = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    as_scene s;
+    tu_load_surface(&s, "endrass8.surf");
+    uint8_t *img[2] = {malloc(4 * NP), malloc(4 * NP)};
+    float *dep[2] = {malloc(4 * NP), malloc(4 * NP)};
+    for (int k = 0; k < 2; k++) {
+        assert_non_null(img[k]);
+        assert_non_null(dep[k]);
+    }
+    as_render_opts full = {.no_antialias = 1}, draft = full;
+    draft.draft = 1;
+    as_render_stats st[2];
+    TU_OK(as_renderer_draw(r, &s, DW, DH, &full, &st[0]));
+    TU_OK(as_renderer_draw(r, &s, DW, DH, &draft, &st[1]));
+    assert_int_equal(st[1].octree_cells, st[0].octree_cells); /* kept */
+    TU_OK(as_scene_set_param(&s, "a", 1.1));
+    TU_OK(as_scene_compile(&s));
+    TU_OK(as_renderer_draw(r, &s, DW, DH, &draft, &st[1]));
+    TU_OK(as_renderer_read(r, img[1], dep[1]));
+    TU_OK(as_renderer_draw(fresh, &s, DW, DH, &full, &st[0]));
+    TU_OK(as_renderer_read(fresh, img[0], dep[0]));
+    assert_true(st[1].octree_cells < st[0].octree_cells / 4);
+    int hitmiss = 0, colour = 0, hits = 0;
+    for (int i = 0; i < NP; i++) {
+        hits += dep[0][i] >= 0;
+        if ((dep[0][i] >= 0) != (dep[1][i] >= 0)) {
+            hitmiss++;
+            continue;
+        }
+        if (dep[0][i] >= 0)
+            assert_true(fabsf(dep[0][i] - dep[1][i]) <= 1e-4f);
+        for (int c = 0; c < 3; c++)
+            if (abs(img[0][4 * i + c] - img[1][4 * i + c]) > GOLDEN_TOL) {
+                colour++;
+                break;
+            }
+    }
+    printf("    draft: %d cells against %d, %d hits, %d hit/miss and %d "
+           "colour differences\n", st[1].octree_cells, st[0].octree_cells,
+           hits, hitmiss, colour);
+    assert_true(hits > NP / 10);
+    assert_true(hitmiss <= NP / 1000);
+    assert_true(colour <= NP / 1000);
+    for (int k = 0; k < 2; k++) {
+        free(img[k]);
+        free(dep[k]);
+    }
+    as_scene_free(&s);
+    as_renderer_destroy(fresh);
+    as_renderer_destroy(r);
+}
+
 /* The silhouette pass against an independent supersampling: a pixel's
  * 2x2 samples at +-1/4 pixel are the pixels (2p + i, 2q + j) of a picture
  * twice the size (the image's corner rays pass through pixel edges), so
@@ -946,6 +1008,7 @@ int main(void)
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_two_renderers),
         cmocka_unit_test(test_first_scene),
+        cmocka_unit_test(test_draft_frame),
         cmocka_unit_test(test_aa_samples),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, NULL, NULL));

@@ -68,28 +68,24 @@ static double plan_first_hit(const as_plan *p, const as_frustum *fr,
     return -1;
 }
 
-/* Every pixel's first hit through the plan (double) agrees with the
- * direct reference renderer, which shares no tile or slab code. */
-static void agree_with_reference(const char *file, int slabs)
+/* Every pixel's first hit through plan p (double) of scene s agrees
+ * with the direct reference renderer, which shares no tile or slab
+ * code. */
+static void plan_hits_agree(const char *name, const as_scene *s,
+                            const as_plan *p, const as_frustum *fr)
 {
-    as_scene s;
-    tu_load_surface(&s, file);
-    as_frustum fr;
-    as_plan p;
-    as_plan_opts o = {.precision = AS_PRECISION_DOUBLE, .slabs = slabs};
-    plan_scene(&s, W, H, &o, &fr, &p);
     float *ref = malloc(W * H * sizeof *ref);
     double *g = malloc((AS_MAX_DEGREE + 1) * (AS_MAX_DEGREE + 1) *
                        (AS_MAX_DEGREE + 1) * sizeof *g);
     assert_non_null(ref);
     assert_non_null(g);
-    TU_OK(as_reference_render(&s, W, H, NULL, ref, NULL, NULL));
+    TU_OK(as_reference_render(s, W, H, NULL, ref, NULL, NULL));
     as_clip clip;
-    as_clip_resolve(&s.clip, &clip);
+    as_clip_resolve(&s->clip, &clip);
     int hitmiss = 0, far = 0, hits = 0;
     for (int q = 0; q < H; q++)
         for (int px = 0; px < W; px++) {
-            double w = plan_first_hit(&p, &fr, &clip, px, q, g);
+            double w = plan_first_hit(p, fr, &clip, px, q, g);
             double rw = ref[q * W + px];
             hits += rw >= 0;
             if ((w >= 0) != (rw >= 0))
@@ -98,12 +94,23 @@ static void agree_with_reference(const char *file, int slabs)
                 far++;
         }
     printf("    %s, %d slab(s): %d hits, %d hit/miss and %d depth "
-           "disagreements\n", file, p.slabs, hits, hitmiss, far);
+           "disagreements\n", name, p->slabs, hits, hitmiss, far);
     assert_true(hits > W * H / 10);
     assert_true(hitmiss <= W * H / 1000); /* grazing rays only */
     assert_true(far <= W * H / 1000);
     free(g);
     free(ref);
+}
+
+static void agree_with_reference(const char *file, int slabs)
+{
+    as_scene s;
+    tu_load_surface(&s, file);
+    as_frustum fr;
+    as_plan p;
+    as_plan_opts o = {.precision = AS_PRECISION_DOUBLE, .slabs = slabs};
+    plan_scene(&s, W, H, &o, &fr, &p);
+    plan_hits_agree(file, &s, &p, &fr);
     as__plan_free(&p);
     as_scene_free(&s);
 }
@@ -115,6 +122,47 @@ static void test_slabs_match_reference(void **state)
     agree_with_reference("torus.surf", 3);
     agree_with_reference("clebsch.surf", 0);
     agree_with_reference("chmutov8.surf", 2); /* a box clip region */
+}
+
+/* Draft frames (as_render_opts.draft): a frame that needs a new octree
+ * (here a new parameter value) builds a coarse one, at most
+ * AS_OCTREE_DRAFT_LEVELS levels, whose slabs still find every first hit
+ * the reference renderer finds; a kept octree of the same equation, full
+ * or coarse, serves a draft frame as it is, and a full frame after a
+ * draft one builds the full octree. */
+static void test_draft_octree(void **state)
+{
+    (void)state;
+    as_scene s;
+    tu_load_surface(&s, "endrass8.surf");
+    as_frustum fr;
+    TU_OK(as_frustum_fit(&s.camera, &s.clip, W, H, &fr));
+    as_plan p;
+    as__plan_init(&p);
+    as_plan_opts full = {.precision = AS_PRECISION_DOUBLE}, draft = full;
+    draft.draft = 1;
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &full));
+    int full_level = p.oct.level, full_cells = p.oct.ncells;
+    uint64_t full_key = p.oct_key;
+    assert_true(full_level > AS_OCTREE_DRAFT_LEVELS);
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &draft));
+    assert_int_equal(p.oct.level, full_level); /* kept: no new octree */
+    assert_true(p.oct_key == full_key);
+    TU_OK(as_scene_set_param(&s, "a", 1.1));
+    TU_OK(as_scene_compile(&s));
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &draft));
+    assert_true(p.oct.level <= AS_OCTREE_DRAFT_LEVELS);
+    assert_true(p.oct.ncells < full_cells / 4);
+    uint64_t draft_key = p.oct_key;
+    plan_hits_agree("endrass8.surf, a = 1.1, draft", &s, &p, &fr);
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &draft));
+    assert_true(p.oct_key == draft_key); /* the coarse one kept */
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &full));
+    assert_true(p.oct.level > AS_OCTREE_DRAFT_LEVELS);
+    assert_true(p.oct_key != draft_key);
+    plan_hits_agree("endrass8.surf, a = 1.1", &s, &p, &fr);
+    as__plan_free(&p);
+    as_scene_free(&s);
 }
 
 /* The layout: tiles cover the image, at most 64 a side and at least 4
@@ -712,6 +760,7 @@ int main(void)
         cmocka_unit_test(test_program_gradient),
         cmocka_unit_test(test_constant_and_zero),
         cmocka_unit_test(test_no_live_slab),
+        cmocka_unit_test(test_draft_octree),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

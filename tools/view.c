@@ -543,6 +543,7 @@ int view_draw_now(viewer *v, int refined)
     o.singularities = v->mark_singular ? AS_SING_MARK : AS_SING_OFF;
     if (!refined && v->tiles_side > 0) /* fewer tiles for fewer pixels */
         o.tiles = (int)fmax(2, ceil(v->tiles_side * v->scale));
+    o.draft = !refined; /* a slider's new octrees coarse while it moves */
     v->scene.camera = orbit_camera(&v->orb);
     if (as_renderer_draw(v->r, &v->scene, fw, fh, &o, &v->stats) != AS_OK) {
         if (!v->drawn_w)
