@@ -52,6 +52,10 @@ echo "Slider move to the updated frame (Kummer quartic, mu, 512²):"
 echo "$out" | sed -n 's/^bench-param mu: /  /p'
 echo "Showing a drawn frame (blit, widgets, swap; 512²):"
 echo "$out" | sed -n 's/^bench-overlay: /  /p'
+# degree 8: each move needs a new octree, built coarse in moving frames
+out=$(run surfaces/endrass8.surf 512 "bench-param a 0.9 1.1 9")
+echo "Slider move to the updated frame (Endrass octic, a, 512²):"
+echo "$out" | sed -n 's/^bench-param a: /  /p'
 
 # A cold first frame (every cache off): from the viewer's start to its
 # exit after one full-quality frame of Chmutov 16 at 512², the programs
