@@ -486,9 +486,13 @@ typedef struct as_renderer_desc {
        context starts, and the first frame uses them if its equation,
        clip region, view and size still give the same ones (the picture
        is the same either way). The scene is copied: it may change or be
-       freed as soon as as_renderer_create returns. NULL: none. */
+       freed as soon as as_renderer_create returns. NULL: none.
+       first_threads: that frame's as_render_opts.threads (0: one per
+       online CPU), the threads that build it from degree 7 up (below, one
+       thread builds it). */
     const as_scene *first_scene;
     int first_width, first_height;
+    int first_threads;
 } as_renderer_desc;
 
 /* Singularity detection (docs/DESIGN.md, "Singularities"). */

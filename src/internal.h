@@ -570,11 +570,12 @@ void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key);
 typedef struct as__plan_ahead as__plan_ahead;
 /* Start building the octree of a frame of scene at width x height: the
  * scene's equation text, parameters, camera and clip region are copied,
- * so the scene may change or go at once. *out is NULL where nothing is
+ * so the scene may change or go at once; from degree 7 on `threads`
+ * threads (as_render_opts.threads). *out is NULL where nothing is
  * started (no equation text, no thread, out of memory): the first frame
  * then builds its octree itself, as it would anyway. */
 void as__plan_ahead_start(const as_scene *scene, int width, int height,
-                          as__plan_ahead **out);
+                          int threads, as__plan_ahead **out);
 /* Wait for a, give its octree to p if it was built (p may be NULL: the
  * octree is dropped) and free a; a may be NULL. */
 void as__plan_ahead_finish(as__plan_ahead *a, as_plan *p);

@@ -9,11 +9,12 @@
  * before the context: as_renderer_create builds it here, beside the
  * context, and the first frame's plan adopts it where its key matches
  * (as__plan_octree_id), so the picture is the one it would be without.
- * Only up to AS_OCTREE_SPLIT_MAX_DEGREE, where cells split from their
- * parents make the octree about as long as the context on one thread:
- * above it the octree from samples takes far longer, and on the frame's
- * pool after the context it ends sooner than on this one thread.
- * docs/DESIGN.md ("The octree built ahead") gives the measurements.
+ * Up to AS_OCTREE_SPLIT_MAX_DEGREE, where cells split from their parents
+ * make the octree about as long as the context, this one thread builds
+ * it; above, the octree from samples takes far longer, and this thread
+ * runs it on a pool of the frame's thread count, which keeps every core
+ * busy while the context keeps only one. docs/DESIGN.md ("The octree
+ * built ahead") gives the measurements.
  */
 #include "internal.h"
 
@@ -29,7 +30,7 @@ struct as__plan_ahead {
     int nparams;
     as_camera camera;
     as_clip clip;
-    int width, height;
+    int width, height, threads;
     /* the outputs */
     as_octree oct;
     uint64_t key;
@@ -48,15 +49,19 @@ static void *ahead_main(void *arg)
     int levels;
     if (as_equation_parse(a->source, "", 1, a->params, a->nparams, &eq) ==
             AS_OK &&
-        as_equation_degree(eq) > 0 &&
-        as_equation_degree(eq) <= AS_OCTREE_SPLIT_MAX_DEGREE &&
-        !as_equation_is_zero(eq) &&
+        as_equation_degree(eq) > 0 && !as_equation_is_zero(eq) &&
         as_frustum_fit(&a->camera, &a->clip, a->width, a->height, &fr) ==
             AS_OK) {
         as_clip_resolve(&a->clip, &clip);
         a->key = as__plan_octree_id(eq, &fr, &clip, &levels);
-        a->built = as__octree_build(eq, &clip, levels, NULL, &a->oct) ==
+        /* from samples, on a pool; split from parents, on this thread
+         * (a pool did not pay there: DESIGN.md) */
+        as__pool *pool = as_equation_degree(eq) > AS_OCTREE_SPLIT_MAX_DEGREE
+                             ? as__pool_create(as__threads_resolve(a->threads))
+                             : NULL;
+        a->built = as__octree_build(eq, &clip, levels, pool, &a->oct) ==
                    AS_OK;
+        as__pool_destroy(pool);
     }
     as_equation_destroy(eq);
     as__error_clear(); /* this thread's message, if any, is no one's */
@@ -64,15 +69,10 @@ static void *ahead_main(void *arg)
 }
 
 void as__plan_ahead_start(const as_scene *scene, int width, int height,
-                          as__plan_ahead **out)
+                          int threads, as__plan_ahead **out)
 {
     *out = NULL;
     if (!scene || !scene->source || width < 1 || height < 1)
-        return;
-    /* a compiled equation above the degree: no thread for nothing (the
-     * thread checks the degree of its own copy in any case) */
-    if (scene->eq &&
-        as_equation_degree(scene->eq) > AS_OCTREE_SPLIT_MAX_DEGREE)
         return;
     as__plan_ahead *a = calloc(1, sizeof *a);
     size_t n = strlen(scene->source) + 1;
@@ -87,6 +87,7 @@ void as__plan_ahead_start(const as_scene *scene, int width, int height,
     a->clip = scene->clip;
     a->width = width;
     a->height = height;
+    a->threads = threads;
     if (pthread_create(&a->thread, NULL, ahead_main, a) != 0) {
         free(a->source);
         free(a);

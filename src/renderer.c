@@ -243,7 +243,7 @@ as_status as_renderer_create(const as_renderer_desc *desc, as_renderer **out)
                                            : d.first_scene->width,
                              d.first_height ? d.first_height
                                             : d.first_scene->height,
-                             &r->ahead);
+                             d.first_threads, &r->ahead);
     as_status st;
     void *(*get_proc)(const char *) = d.get_proc;
     if (d.backend == AS_BACKEND_CURRENT) {

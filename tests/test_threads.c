@@ -275,25 +275,26 @@ static void test_retrace_same_on_pool(void **state)
 #define H 80
 
 /* The first frame's octree built ahead (plan_ahead.c) from a copy of the
- * scene, freed at once: up to degree 6 the octree that as__octree_build
- * gives for the frame's key and levels, cell for cell (above, none), and
- * a plan that adopts it equals one that built its own; told another
- * scene (or size), the plan builds the right one itself. */
-static void octree_ahead(const char *told, int tw, int th, const char *drawn)
+ * scene, freed at once, on `threads` threads from degree 7 (on its own
+ * thread below): the octree that as__octree_build gives for the frame's
+ * key and levels, cell for cell, and a plan that adopts it equals one
+ * that built its own; told another scene (or size), the plan builds the
+ * right one itself. */
+static void octree_ahead(const char *told, int tw, int th, const char *drawn,
+                         int threads)
 {
     as_scene s, t;
     tu_load_surface(&s, drawn);
     tu_load_surface(&t, told);
-    int ahead = as_equation_degree(t.eq) <= AS_OCTREE_SPLIT_MAX_DEGREE;
     as__plan_ahead *a;
-    as__plan_ahead_start(&t, tw, th, &a);
+    as__plan_ahead_start(&t, tw, th, threads, &a);
     as_scene_free(&t);
-    assert_int_equal(a != NULL, ahead);
+    assert_non_null(a);
     as_plan pa, pb;
     as__plan_init(&pa);
     as__plan_ahead_finish(a, &pa);
-    assert_int_equal(pa.oct_built, ahead);
-    if (ahead && strcmp(told, drawn) == 0 && tw == W && th == H) {
+    assert_true(pa.oct_built);
+    if (strcmp(told, drawn) == 0 && tw == W && th == H) {
         as_frustum fr;
         as_clip clip;
         as_octree o;
@@ -321,39 +322,35 @@ static void test_octree_ahead(void **state)
 {
     (void)state;
     static const char *const names[] = {"sphere.surf", "torus.surf",
-                                        "barth6.surf", "chmutov8.surf"};
-    for (int i = 0; i < 4; i++)
-        octree_ahead(names[i], W, H, names[i]);
-    octree_ahead("torus.surf", W, H, "sphere.surf");
-    octree_ahead("torus.surf", 4 * W, 4 * H, "torus.surf");
+                                        "barth6.surf", "chmutov8.surf",
+                                        "barth10.surf"};
+    for (int i = 0; i < 5; i++)
+        octree_ahead(names[i], W, H, names[i], 0);
+    octree_ahead("chmutov8.surf", W, H, "chmutov8.surf", 1);
+    octree_ahead("barth10.surf", W, H, "barth10.surf", 3);
+    octree_ahead("torus.surf", W, H, "sphere.surf", 0);
+    octree_ahead("barth10.surf", W, H, "chmutov8.surf", 2);
+    octree_ahead("torus.surf", 4 * W, 4 * H, "torus.surf", 0);
     /* nothing to start: no size, no equation text; NULL finishes */
     as_scene s;
     as__plan_ahead *a;
     tu_load_surface(&s, "torus.surf");
-    as__plan_ahead_start(&s, 0, H, &a);
+    as__plan_ahead_start(&s, 0, H, 0, &a);
     assert_null(a);
-    /* above degree 6 a thread of its own would find nothing to build, but
-     * one that parses a changed text still checks its own copy's degree */
-    as_equation *e = s.eq;
-    s.eq = tu_parse("x^8 + y^8 + z^8 - 1");
-    as__plan_ahead_start(&s, W, H, &a);
-    assert_null(a);
-    as_equation_destroy(s.eq);
-    s.eq = NULL;
-    free(s.source);
-    s.source = strdup("x^8 + y^8 + z^8 - 1");
-    as__plan_ahead_start(&s, W, H, &a);
+    /* a text that does not parse: a thread, no octree */
+    char *text = s.source;
+    s.source = "x^2 +";
+    as__plan_ahead_start(&s, W, H, 0, &a);
     assert_non_null(a);
     as_plan pc;
     as__plan_init(&pc);
     as__plan_ahead_finish(a, &pc);
     assert_false(pc.oct_built);
     as__plan_free(&pc);
-    s.eq = e;
-    free(s.source);
     s.source = NULL;
-    as__plan_ahead_start(&s, W, H, &a);
+    as__plan_ahead_start(&s, W, H, 0, &a);
     assert_null(a);
+    s.source = text;
     as__plan_ahead_finish(NULL, NULL);
     as_scene_free(&s);
 }

@@ -452,7 +452,8 @@ static int gpu_create(const options *o, const as_scene *s, const image *img,
 {
     as_renderer_desc desc = {.backend = o->backend, .glsl_dir = o->glsl_dir,
                              .debug = o->debug, .first_scene = s,
-                             .first_width = img->w, .first_height = img->h};
+                             .first_width = img->w, .first_height = img->h,
+                             .first_threads = o->sc.threads};
     phase(PH_CONTEXT);
     one_tile_threads(img->w, img->h);
     if (as_renderer_create(&desc, r) != AS_OK)
