@@ -81,6 +81,14 @@ static void bernstein_weights(int d, double *w)
  * highest monomial. Along x the lines (j, k) hold monomials up to
  * d - j - k (the other entries of o are left 0); once x is converted,
  * along y the lines (i, k) up to d - k; along z all. */
+/* o[k] += a c[k] for k < len. */
+static void add_scaled(double *restrict o, double a, const double *restrict c,
+                       int len)
+{
+    for (int k = 0; k < len; k++)
+        o[k] += a * c[k];
+}
+
 static void bernstein_x(int d, const double *w, const double *restrict c,
                         double *restrict o)
 {
@@ -88,15 +96,10 @@ static void bernstein_x(int d, const double *w, const double *restrict c,
     size_t n2 = (size_t)n * n;
     memset(o, 0, n2 * n * sizeof *o);
     for (int t = 0; t <= d; t++)
-        for (int u = 0; u <= t; u++) {
-            const double wtu = w[t * n + u];
-            for (int j = 0; j <= d - u; j++) {
-                const double *cu = c + u * n2 + j * n;
-                double *ot = o + t * n2 + j * n;
-                for (int k = 0; k <= d - u - j; k++)
-                    ot[k] += wtu * cu[k];
-            }
-        }
+        for (int u = 0; u <= t; u++)
+            for (int j = 0; j <= d - u; j++)
+                add_scaled(o + t * n2 + j * n, w[t * n + u],
+                           c + u * n2 + j * n, d - u - j + 1);
 }
 
 static void bernstein_y(int d, const double *w, const double *restrict c,
@@ -107,13 +110,9 @@ static void bernstein_y(int d, const double *w, const double *restrict c,
     memset(o, 0, n2 * n * sizeof *o);
     for (int i = 0; i <= d; i++)
         for (int t = 0; t <= d; t++)
-            for (int u = 0; u <= t; u++) {
-                const double wtu = w[t * n + u];
-                const double *cu = c + i * n2 + u * n;
-                double *ot = o + i * n2 + t * n;
-                for (int k = 0; k <= d - u; k++)
-                    ot[k] += wtu * cu[k];
-            }
+            for (int u = 0; u <= t; u++)
+                add_scaled(o + i * n2 + t * n, w[t * n + u], c + i * n2 + u * n,
+                           d - u + 1);
 }
 
 static void bernstein_z(int d, const double *wt, const double *restrict c,
