@@ -437,7 +437,7 @@ void *as__grow(void **p, size_t *cap, size_t need);
  * budget by degree may stop it sooner). */
 #define AS_OCTREE_LEVELS 5
 /* Levels at most of an octree built for a draft frame (as_render_opts.
- * draft; docs/DESIGN.md, "Draft frames"). */
+ * draft; docs/DESIGN.md, "The viewer"). */
 #define AS_OCTREE_DRAFT_LEVELS 3
 /* The rounding bound of a float ray polynomial in slab units (the slab
  * scaled to max |g| = 1): glsl/trace.glsl's POLY_ERR. */

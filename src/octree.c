@@ -74,13 +74,6 @@ static void bernstein_weights(int d, double *w)
     }
 }
 
-/* Monomial -> Bernstein coefficients of degree d along each axis of the
- * cube, from c into o: o_t = sum_{u <= min(t, top)} C(t,u)/C(d,u) c_u
- * along a line, summed in order of u, with the weights w of
- * bernstein_weights (wt: the same transposed), where top is the line's
- * highest monomial. Along x the lines (j, k) hold monomials up to
- * d - j - k (the other entries of o are left 0); once x is converted,
- * along y the lines (i, k) up to d - k; along z all. */
 /* o[k] += a c[k] for k < len. */
 static void add_scaled(double *restrict o, double a, const double *restrict c,
                        int len)
@@ -89,6 +82,13 @@ static void add_scaled(double *restrict o, double a, const double *restrict c,
         o[k] += a * c[k];
 }
 
+/* Monomial -> Bernstein coefficients of degree d along each axis of the
+ * cube, from c into o: o_t = sum_{u <= min(t, top)} C(t,u)/C(d,u) c_u
+ * along a line, summed in order of u, with the weights w of
+ * bernstein_weights (wt: the same transposed), where top is the line's
+ * highest monomial. Along x the lines (j, k) hold monomials up to
+ * d - j - k (the other entries of o are left 0); once x is converted,
+ * along y the lines (i, k) up to d - k; along z all. */
 static void bernstein_x(int d, const double *w, const double *restrict c,
                         double *restrict o)
 {
