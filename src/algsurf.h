@@ -533,8 +533,9 @@ typedef struct as_render_opts {
                                picture is the same for any count          */
     int draft;              /* nonzero: a frame of a moving slider or view.
                                Where the frame needs a new octree (a new
-                               equation, parameter or clip region), it gets
-                               3 levels instead of up to 6: at degree 8-12
+                               equation, parameter or clip region), from
+                               degree 5 it gets 3 levels instead of 5 or
+                               6: at degree 8-12
                                its set-up takes about a tenth (under half at
                                16), for more pixels traced again in double;
                                an octree kept from an earlier frame of the

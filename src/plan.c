@@ -163,9 +163,12 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
     int levels;
     uint64_t key = as__plan_octree_id(eq, fr, clip, &levels);
     if (draft && levels > AS_OCTREE_DRAFT_LEVELS &&
+        as__octree_levels_for_degree(eq->poly.deg) > AS_OCTREE_DRAFT_LEVELS &&
         !(p->oct_built && p->oct_key == key)) {
         /* a draft frame takes the kept full octree of its equation and
-         * clip region, else a coarse one (kept or built) */
+         * clip region, else a coarse one (kept or built); below degree 5
+         * the octree is cheap and its levels follow the image size, so
+         * drafts draw as other frames do there */
         key ^= (uint64_t)(levels ^ AS_OCTREE_DRAFT_LEVELS) << 56;
         levels = AS_OCTREE_DRAFT_LEVELS;
     }

@@ -129,7 +129,8 @@ static void test_slabs_match_reference(void **state)
  * AS_OCTREE_DRAFT_LEVELS levels, whose slabs still find every first hit
  * the reference renderer finds; a kept octree of the same equation, full
  * or coarse, serves a draft frame as it is, and a full frame after a
- * draft one builds the full octree. */
+ * draft one builds the full octree. Below degree 5 drafts change
+ * nothing. */
 static void test_draft_octree(void **state)
 {
     (void)state;
@@ -162,6 +163,20 @@ static void test_draft_octree(void **state)
     assert_true(p.oct_key != draft_key);
     plan_hits_agree("endrass8.surf, a = 1.1", &s, &p, &fr);
     as__plan_free(&p);
+    as_scene_free(&s);
+    /* below degree 5 a draft builds the octree a full frame would */
+    tu_load_surface(&s, "kummer.surf");
+    TU_OK(as_frustum_fit(&s.camera, &s.clip, 4 * W, 4 * H, &fr));
+    as_plan q;
+    as__plan_init(&p);
+    as__plan_init(&q);
+    TU_OK(as__plan_frame(&p, s.eq, &fr, &s.clip, &draft));
+    TU_OK(as__plan_frame(&q, s.eq, &fr, &s.clip, &full));
+    assert_true(q.oct.level > AS_OCTREE_DRAFT_LEVELS); /* by the size */
+    assert_true(p.oct_key == q.oct_key);
+    assert_int_equal(p.oct.ncells, q.oct.ncells);
+    as__plan_free(&p);
+    as__plan_free(&q);
     as_scene_free(&s);
 }
 
