@@ -34,6 +34,30 @@ bad() {
     failed=1
 }
 
+# lsan_retry ERR CMD...: run CMD, its stderr into ERR; CMD's exit status.
+# A run that failed only because LeakSanitizer's stop-the-world tracer
+# crashed at the process's exit (the sanitizer runtime's fault, not a
+# leak: tests/run.sh, run_once_more) runs again, at most twice. Retried
+# per viewer process, since a whole cli_view.sh run starts dozens of them
+# and the crash struck one or two of them in some sanitizer runs.
+lsan_retry() {
+    lerr=$1
+    shift
+    ltry=1
+    while :; do
+        "$@" 2>"$lerr"
+        lrc=$?
+        if [ "$lrc" -eq 0 ] || [ "$ltry" -ge 3 ] ||
+            ! grep -q "LeakSanitizer has encountered a fatal error" "$lerr" ||
+            grep -q "LeakSanitizer: detected memory leaks" "$lerr"; then
+            return "$lrc"
+        fi
+        ltry=$((ltry + 1))
+        echo "cli_view: $(basename "$lerr" .err): LeakSanitizer's tracer" \
+            "crashed at exit; running it again (try $ltry of 3)" >&2
+    done
+}
+
 # "WIDTH HEIGHT IDAT_BYTES" of a PNG file, or a word saying what is wrong.
 png_info() {
     od -An -tu1 -v "$1" | awk '
@@ -70,10 +94,9 @@ png_info() {
 shot() {
     name=$1
     shift
-    $limit xvfb-run -a -f "$tmp/$name.xauth" -s "-screen 0 640x480x24" \
-        "$view" "$@" \
-        --size 160x120 --frames 3 --screenshot "$tmp/$name.png" \
-        2>"$tmp/$name.err"
+    lsan_retry "$tmp/$name.err" $limit xvfb-run -a -f "$tmp/$name.xauth" \
+        -s "-screen 0 640x480x24" "$view" "$@" \
+        --size 160x120 --frames 3 --screenshot "$tmp/$name.png"
     rc=$?
     if [ "$rc" -ne 0 ]; then
         bad "$name: exit status $rc, not 0: $(cat "$tmp/$name.err")"
@@ -111,7 +134,8 @@ shot pic tests/pic/lights.pic
 expect() {
     name=$1 want=$2
     shift 2
-    (unset DISPLAY WAYLAND_DISPLAY; $limit "$view" "$@") 2>"$tmp/$name.err"
+    lsan_retry "$tmp/$name.err" env -u DISPLAY -u WAYLAND_DISPLAY $limit \
+        "$view" "$@"
     rc=$?
     if [ "$rc" -ne "$want" ]; then
         bad "$name: exit status $rc, not $want: $(cat "$tmp/$name.err")"

@@ -1,5 +1,5 @@
 # Scripted sessions of algsurf-view (--script), sourced by tests/cli_view.sh
-# (which sets view, render, imgcmp, top, tmp, bad). Each runs under its own
+# (which sets view, render, imgcmp, top, tmp, bad, lsan_retry). Each runs under its own
 # virtual X server and is checked on its screenshots with tests/imgcmp.c:
 # "differ" means more than 1 % of the region's pixels differ by more than
 # 8 in a channel; the comparison with algsurf-render is test_gl's
@@ -18,9 +18,9 @@ session() {
     name=$1 screen=$2
     shift 2
     sed "s|@T@|$tmp|g" "$tmp/$name.script.in" >"$tmp/$name.script"
-    $slimit xvfb-run -a -f "$tmp/$name.xauth" -s "-screen 0 ${screen}x24" \
-        "$view" "$@" --script "$tmp/$name.script" >"$tmp/$name.out" \
-        2>"$tmp/$name.err"
+    lsan_retry "$tmp/$name.err" $slimit xvfb-run -a -f "$tmp/$name.xauth" \
+        -s "-screen 0 ${screen}x24" "$view" "$@" \
+        --script "$tmp/$name.script" >"$tmp/$name.out"
     rc=$?
     if [ "$rc" -ne 0 ]; then
         bad "$name: exit status $rc, not 0: $(cat "$tmp/$name.err")"
@@ -286,8 +286,8 @@ differ "the switch to the sphere" f0-1 f1-1 0 0 160 120
 xexpect() {
     name=$1 want=$2 word=$3
     shift 3
-    $slimit xvfb-run -a -f "$tmp/$name.xauth" -s "-screen 0 640x480x24" \
-        "$view" "$@" >/dev/null 2>"$tmp/$name.err"
+    lsan_retry "$tmp/$name.err" $slimit xvfb-run -a -f "$tmp/$name.xauth" \
+        -s "-screen 0 640x480x24" "$view" "$@" >/dev/null
     rc=$?
     if [ "$rc" -ne "$want" ]; then
         bad "$name: exit status $rc, not $want: $(cat "$tmp/$name.err")"
