@@ -88,6 +88,48 @@ static void powi(double *v, int n, int e)
     }
 }
 
+/* top[i] op= v[i] for the binary operation op (ADD, SUB or MUL). */
+static void apply_binary(int op, double *top, const double *v, int n)
+{
+    switch (op) {
+    case AS_OP_ADD:
+        for (int i = 0; i < n; i++)
+            top[i] += v[i];
+        break;
+    case AS_OP_SUB:
+        for (int i = 0; i < n; i++)
+            top[i] -= v[i];
+        break;
+    default:
+        for (int i = 0; i < n; i++)
+            top[i] *= v[i];
+        break;
+    }
+}
+
+static void apply_binary_const(int op, double *top, double c, int n)
+{
+    switch (op) {
+    case AS_OP_ADD:
+        for (int i = 0; i < n; i++)
+            top[i] += c;
+        break;
+    case AS_OP_SUB:
+        for (int i = 0; i < n; i++)
+            top[i] -= c;
+        break;
+    default:
+        for (int i = 0; i < n; i++)
+            top[i] *= c;
+        break;
+    }
+}
+
+static int is_binary(int op)
+{
+    return op == AS_OP_ADD || op == AS_OP_SUB || op == AS_OP_MUL;
+}
+
 void as__program_eval(const as_program *p, int n, const double *x,
                       const double *y, const double *z, double *work,
                       double *out)
@@ -103,20 +145,31 @@ void as__program_eval(const as_program *p, int n, const double *x,
          * (which would be undefined even unused). */
         double *nxt = work + (size_t)sp * B;
         double *top = sp > 0 ? nxt - B : work;
+        /* A push followed by a binary operation applies the operand to
+         * the top at once (the same arithmetic, without the copy). */
+        int fuse = o + 1 < p->nops && is_binary(p->ops[o + 1].op);
         switch (p->ops[o].op) {
         case AS_OP_CONST:
+            if (fuse) {
+                apply_binary_const(p->ops[++o].op, top, p->consts[arg], n);
+                break;
+            }
             for (int i = 0; i < n; i++)
                 nxt[i] = p->consts[arg];
             sp++;
             break;
         case AS_OP_VAR:
-            memcpy(nxt, xyz[arg], (size_t)n * sizeof *nxt);
+        case AS_OP_LOAD: {
+            const double *v = p->ops[o].op == AS_OP_VAR
+                                  ? xyz[arg] : slots + (size_t)arg * B;
+            if (fuse) {
+                apply_binary(p->ops[++o].op, top, v, n);
+                break;
+            }
+            memcpy(nxt, v, (size_t)n * sizeof *nxt);
             sp++;
             break;
-        case AS_OP_LOAD:
-            memcpy(nxt, slots + (size_t)arg * B, (size_t)n * sizeof *nxt);
-            sp++;
-            break;
+        }
         case AS_OP_STORE:
             memcpy(slots + (size_t)arg * B, top, (size_t)n * sizeof *top);
             sp--;

@@ -111,7 +111,8 @@ static double abs_bound(const as_program *p, const double ax[3],
         case AS_OP_ADD:
         case AS_OP_SUB:
             A[t - 1] += A[t];
-            K[t - 1] = fmax(K[t - 1], K[t]) + 1;
+            /* counts, never NaN: a comparison, not a call to fmax */
+            K[t - 1] = (K[t - 1] > K[t] ? K[t - 1] : K[t]) + 1;
             sp--;
             break;
         case AS_OP_MUL:
