@@ -91,6 +91,29 @@ if "$render" -e 'x^2 + y^2 + z^2 - 1' --size 8x8 -o "$tmp/gl.png" \
     sed -n 's/.*compile [0-9.]* ms (\([0-9]*\) programs from the cache, \([0-9]*\) built).*/\1 \2/p' \
         "$tmp/gl-noaa/err" | tail -n +2 | grep -v '^0 0$' > "$tmp/progs"
     [ -s "$tmp/progs" ] && bad "gl-noaa: a later frame loaded or built programs"
+    # --draft: the frames whose parameter moved get coarse octrees (fewer
+    # cells; the first frame's is the full one) and pictures within the
+    # golden tolerance of the full frames'
+    mkdir -p "$tmp/draft" "$tmp/full"
+    for m in draft full; do
+        "$render" surfaces/endrass8.surf --size 96x80 --sweep a=0.9:1.1:3 \
+            -o "$tmp/$m/f%d.png" --stats $([ $m = draft ] && echo --draft) \
+            2>"$tmp/$m/err" || bad "draft: the $m sweep failed"
+        sed -n 's/.*octree \([0-9]*\) cells.*/\1/p' "$tmp/$m/err" \
+            >"$tmp/$m/cells"
+    done
+    for k in 0 1 2; do
+        "$build/tests/imgcmp" golden "$tmp/draft/f$k.png" "$tmp/full/f$k.png" \
+            "$tmp/draft/diff$k.png" >/dev/null ||
+            bad "draft: frame $k is not the full frame's picture"
+        d=$(sed -n "$((k + 1))p" "$tmp/draft/cells")
+        f=$(sed -n "$((k + 1))p" "$tmp/full/cells")
+        if [ "$k" = 0 ]; then
+            [ "$d" = "$f" ] || bad "draft: frame 0 has $d cells, not $f"
+        elif [ -z "$d" ] || [ -z "$f" ] || [ $((4 * d)) -ge "$f" ]; then
+            bad "draft: frame $k has ${d:-no} cells against ${f:-no}"
+        fi
+    done
 else
     echo "cli_sweep: no GL back end here: the GPU sweeps were not run (skipped)"
 fi

@@ -53,6 +53,11 @@ static const char usage[] =
     "                          size)\n"
     "      --slabs S           depth slabs per tile (default: by degree)\n"
     "      --no-aa             no silhouette antialiasing\n"
+    "      --draft             quicker --sweep previews from degree 5 (GL\n"
+    "                          back ends): a frame whose parameters moved\n"
+    "                          gets coarse object-space bounds (more pixels\n"
+    "                          traced again in double); the first frame's\n"
+    "                          are built in full while the context starts\n"
     "      --precondition M    auto (default: on for knot, off for bezier),\n"
     "                          on or off: trace every 4th pixel first and\n"
     "                          start each ray at its neighbours' roots\n"
@@ -80,13 +85,13 @@ static const char usage[] =
 
 enum { O_TILES = CLI_OPT_FREE, O_SLABS, O_NOAA, O_DEPTH, O_CAM, O_GLSL,
        O_DEBUG, O_STATS, O_STATUS, O_SING, O_SING_MAP, O_PRECOND, O_SWEEP,
-       O_TURN };
+       O_TURN, O_DRAFT };
 
 typedef struct options {
     cli_scene_opts sc;
     const char *output, *depth, *camera_json, *glsl_dir, *status_map,
         *singular_map;
-    int cpu, exact, debug, stats, no_aa, tiles, slabs, mark_singular;
+    int cpu, exact, debug, stats, no_aa, tiles, slabs, mark_singular, draft;
     int precond; /* an as_precondition */
     as_backend backend;
     cli_sweep sweep; /* frames 0: one picture */
@@ -113,6 +118,7 @@ static int own_option(int c, options *o)
     case O_TILES: return cli_parse_int("--tiles", optarg, 1, 64, &o->tiles);
     case O_SLABS: return cli_parse_int("--slabs", optarg, 1, 16, &o->slabs);
     case O_NOAA: o->no_aa = 1; return 0;
+    case O_DRAFT: o->draft = 1; return 0;
     case O_DEPTH: o->depth = optarg; return 0;
     case O_CAM: o->camera_json = optarg; return 0;
     case O_GLSL: o->glsl_dir = optarg; return 0;
@@ -164,6 +170,7 @@ static int parse_args(int argc, char **argv, options *o)
         {"tiles", required_argument, 0, O_TILES},
         {"slabs", required_argument, 0, O_SLABS},
         {"no-aa", no_argument, 0, O_NOAA},
+        {"draft", no_argument, 0, O_DRAFT},
         {"depth", required_argument, 0, O_DEPTH},
         {"camera-json", required_argument, 0, O_CAM},
         {"glsl-dir", required_argument, 0, O_GLSL},
@@ -466,7 +473,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img,
 {
     as_render_opts ro = {.precision = o->sc.precision, .method = o->sc.method,
                          .tiles = o->tiles, .slabs = o->slabs,
-                         .no_antialias = o->no_aa,
+                         .no_antialias = o->no_aa, .draft = o->draft,
                          .precondition = (as_precondition)o->precond,
                          .threads = o->sc.threads,
                          .singularities = o->mark_singular ? AS_SING_MARK
