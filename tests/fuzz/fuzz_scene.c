@@ -1,7 +1,8 @@
 /* libFuzzer target: the surface file reader (as_scene_load_text), the
  * compile step, and for scenes of low degree a tiny reference render
  * (direct path, both root finders) and the GL renderer's frame plan
- * (src/plan.c: octree, tiles, slabs, column tables), so the camera
+ * (src/plan.c: octree, tiles, slabs, column tables; also a draft
+ * frame's, with its coarse octree), so the camera
  * fit, the clip intervals, the planning and the root finder see the
  * fuzzed numbers too. */
 #include "internal.h"
@@ -36,6 +37,11 @@ static void render(const as_scene *s)
     as_plan_opts po = {.coeffs = AS_COEFFS_COLUMNS_CPU};
     (void)as__plan_frame(&plan, s->eq, &fr, &s->clip, &po);
     po = (as_plan_opts){.slabs = 3, .precision = AS_PRECISION_DOUBLE};
+    (void)as__plan_frame(&plan, s->eq, &fr, &s->clip, &po);
+    as__plan_free(&plan);
+    /* a draft frame's plan, which builds its own coarse octree */
+    as__plan_init(&plan);
+    po = (as_plan_opts){.draft = 1};
     (void)as__plan_frame(&plan, s->eq, &fr, &s->clip, &po);
     as__plan_free(&plan);
 }
