@@ -55,6 +55,7 @@ layout(std140, binding = AS_BIND_FRAME) uniform Frame {
 struct Slot {
     vec4 ext;
     vec4 info;
+    vec4 err; // .x: its rays' error beyond their rounding (trace.glsl)
 };
 layout(std430, binding = AS_BIND_SLOTS) readonly buffer Slots { Slot slots[]; };
 // Each slot's VFF coefficients g_ijk: G4[((slot*N + i)*N + j)*NQ + k/4].

@@ -93,10 +93,10 @@ bool slab_ray(ivec2 pix, int slot, float a, float b, out Ray r, out REAL ta,
 // c has one sign over the whole slab, and is not within the rounding
 // bound of zero (see ray_uncertain), the answer is a certain miss. With
 // SING every slab adds to the measure.
-bool slab_searched(REAL c[N])
+bool slab_searched(int slot, REAL c[N])
 {
     return SING != 0 || has_sign_change(c) ||
-           (list_uncertain && min_abs(c, N) < POLY_ERR);
+           (list_uncertain && min_abs(c, N) < POLY_ERR(slot));
 }
 
 // Trace pixel pix through one slab, its ray r and clip interval [ta, tb]
@@ -173,7 +173,7 @@ int trace_pixel(ivec2 pix, int first, vec2 hint, out REAL t, out Ray hit,
                 break;
             found = clipped &&
                     slab_ray(pix, first + k, a, b, r, ta, tb) &&
-                    slab_searched(r.c);
+                    slab_searched(first + k, r.c);
             if (found)
                 break;
             k++;

@@ -62,19 +62,27 @@ bool slab_interval(float a, float b, vec4 info, out REAL ta, out REAL tb)
 // size of the coefficients it combines: the ray's are convex combinations
 // of the slab's, formed and restricted in sums of convex weights, so a
 // few ulps per degree (AS_FLOAT_POLY_ERR in src/internal.h).
-#define POLY_ERR (8.0 * REAL(N) * EPS)
+#define ROUND_ERR (8.0 * REAL(N) * EPS)
+// How far a slot's interpolant may miss f (scaled to max |g| = 1, so
+// absolute): zero in float, whose split rule keeps it below a tenth of
+// ROUND_ERR; in double far above ROUND_ERR (slot_error in src/plan.c).
+#define SLAB_ERR(slot) REAL(slots[slot].err.x)
+// The whole bound where the coefficients' size is at most 1 (the cheap
+// tests): rounding and interpolation.
+#define POLY_ERR(slot) (ROUND_ERR + SLAB_ERR(slot))
 
-// The rounding bound of the ray polynomial of a slot's pixel column col
-// at v (basis bv): sum_ij B_i(u) B_j(v) m_ij (m_ij = max_k |g_ijk|, see
+// The error bound of the ray polynomial of a slot's pixel column col at v
+// (basis bv): sum_ij B_i(u) B_j(v) m_ij (m_ij = max_k |g_ijk|, see
 // common.glsl) bounds the size of the ray's coefficients, and pass 1 has
-// summed it over i into the column's hmag row: N loads, not N^2.
+// summed it over i into the column's hmag row: N loads, not N^2. The
+// interpolation error adds to the values, so to every coefficient.
 REAL poly_err(int slot, int col, REAL bv[N])
 {
     int base = (slot * dims.z + col) * N;
     REAL m = 0.0;
     for (int j = 0; j < N; j++)
         m += bv[j] * REAL(hmag[base + j]);
-    return POLY_ERR * m;
+    return ROUND_ERR * m + SLAB_ERR(slot);
 }
 
 // The rounding bound per coefficient of the same ray polynomial (before
@@ -94,7 +102,7 @@ void coeff_err(int slot, int col, REAL bv[N], out REAL e[N])
 {
     contract_abs_poly(column_base(slot, col), bv, e);
     for (int k = 0; k < N; k++)
-        e[k] *= POLY_ERR * (1.0 + 4.0 * REAL(N) * EPS);
+        e[k] = e[k] * ROUND_ERR * (1.0 + 4.0 * REAL(N) * EPS) + SLAB_ERR(slot);
 }
 #else
 void coeff_err(int slot, int col, REAL bv[N], out REAL e[N])
@@ -250,7 +258,7 @@ REAL root_spread(REAL c[N], REAL s, REAL err, out bool quad)
 // POLY_ERR, so the bound's sum only where that is in doubt).
 bool near_in_doubt(REAL near, int slot, int col, REAL bv[N])
 {
-    return near < POLY_ERR && near < poly_err(slot, col, bv);
+    return near < POLY_ERR(slot) && near < poly_err(slot, col, bv);
 }
 
 // Whether the rounding bound casts doubt on the answer t (slab t, -1 for
@@ -318,7 +326,7 @@ bool ray_uncertain(int slot, int col, REAL bv[N], REAL c[N], REAL ta,
         // how far the root may lie from s; only a root near a double one
         // (or a tangency taken for one) is in doubt
         bool quad;
-        REAL sp = root_spread(cr, s, UNC_SPREAD_SHARE * POLY_ERR, quad);
+        REAL sp = root_spread(cr, s, UNC_SPREAD_SHARE * POLY_ERR(slot), quad);
         if (quad && sp * wper > REAL(UNC_SPREAD)) {
             // the polygon's rounding at s: e restricted to [ta, tb] there
             if (!have_e)

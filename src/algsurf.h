@@ -444,8 +444,11 @@ typedef enum as_precision {
     AS_PRECISION_AUTO = 0, /* float, and the pixels whose float answer is
                               within its rounding bound of wrong traced
                               again in double on the CPU                   */
-    AS_PRECISION_FLOAT,
-    AS_PRECISION_DOUBLE
+    AS_PRECISION_FLOAT,    /* float alone: uncertain pixels only counted    */
+    AS_PRECISION_DOUBLE    /* double, and the pixels whose double answer is
+                              within its error bound (rounding and the
+                              slabs' interpolation error) of wrong traced
+                              again on the CPU, as in AUTO                 */
 } as_precision;
 
 typedef struct as_renderer_desc {
@@ -561,8 +564,8 @@ typedef struct as_render_stats {
     int nonfinite_pixels;   /* pixels whose result was NaN/inf (flagged)   */
     int octree_cells;       /* cells of the clip region that may hold f = 0*/
     int slabs_split;        /* slabs halved for precision                  */
-    int uncertain_pixels;   /* float answers within rounding of wrong      */
-    int retraced_pixels;    /* of those, traced again in double (AUTO)     */
+    int uncertain_pixels;   /* answers within their error bound of wrong   */
+    int retraced_pixels;    /* of those, traced again (AUTO, DOUBLE)       */
     double t_retrace_ms;    /* that tracing, on the CPU (part of t_gpu_ms) */
     int ball_pixels;        /* of those, traced in ball arithmetic where
                                double could not vouch for its answer      */

@@ -447,8 +447,9 @@ void *as__grow(void **p, size_t *cap, size_t need);
 #define AS_SLAB_EMPTY_W0 2
 /* Floats per slot in as_plan.slots: pa pb qa qb (the tile's fractional
  * pixel extent), w0 w1 (the slab's global ray parameter range), p0 q0
- * (the tile's first pixel). */
-#define AS_PLAN_SLOT_FLOATS 8
+ * (the tile's first pixel), the error its rays have beyond their
+ * rounding (slot_error in plan.c) and three zeros. */
+#define AS_PLAN_SLOT_FLOATS 12
 
 /* What a frame plan is made from besides the equation, frustum and clip
  * region: the planning part of as_render_opts. Zero fields: chosen by

@@ -329,12 +329,12 @@ static int halve(as__plan_scratch *s, int d, as_slab_est *e, int *npend,
  * from its slab by subdivision in double where that keeps the error
  * estimate small (docs/DESIGN.md, "Per-slab precision"), else from f.
  * Each live slab's coefficients go to the worker's staging buffer s;
- * ranges and liveness to wa, wb, live; the splits and largest |g| to
- * *out. Returns the count. */
+ * ranges, liveness and error estimates to wa, wb, live, err; the splits
+ * and largest |g| to *out. Returns the count. */
 static int tile_slabs(const as_plan *p, as__plan_scratch *s,
                       const as_equation *eq, const as_frustum *fr,
                       size_t ti, double *wa, double *wb, int *live,
-                      as__plan_tile *out, as_status *st)
+                      double *err, as__plan_tile *out, as_status *st)
 {
     const as_tile *t = &p->tiles[ti];
     int d = p->deg, ns = as__slabs_fit(t, p->occ[ti], p->slabs, wa, wb);
@@ -369,6 +369,7 @@ static int tile_slabs(const as_plan *p, as__plan_scratch *s,
         out->gmax = fmax(out->gmax, e.gmax);
         resolved |= hits;
         live[k] = e.live;
+        err[k] = e.err;
         if (e.live) {
             if (!as__grow((void **)&s->stage, &s->stage_cap,
                           (s->nstage + 1) * per * sizeof(double))) {
@@ -397,15 +398,30 @@ static void slot_magnitudes(int d, const double *g, int live, float *m)
     }
 }
 
+/* The error of a slot's rays beyond their rounding, as the ray pass
+ * takes it (glsl/trace.glsl, SLAB_ERR): in float none, the split rule
+ * keeping the slab's interpolation error below a tenth of float's
+ * rounding bound; in double, where that error is far above double's
+ * rounding (docs/DESIGN.md, "Double that vouches for itself"), twice its
+ * estimate err, rounded up. */
+static float slot_error(const as_plan *p, double err)
+{
+    if (p->precision != AS_PRECISION_DOUBLE)
+        return 0;
+    return (float)(2 * err) * (1 + 0x1p-20f);
+}
+
 /* Slot `slot` from a tile's live slab src (NULL: an empty one, its w
- * range past the frustum: no ray enters it), in the plan's precision. */
+ * range past the frustum: no ray enters it) with its error estimate err,
+ * in the plan's precision. */
 static void fill_slot(as_plan *p, const as_tile *t, int slot, size_t per,
-                      const double *src, double wa, double wb)
+                      const double *src, double wa, double wb, double err)
 {
     size_t nn = (size_t)(p->deg + 1) * (p->deg + 1);
     float *sl = p->slots + AS_PLAN_SLOT_FLOATS * slot;
     char *dst = (char *)p->g + (size_t)slot * per * p->real;
     set4(sl, t->pa, t->pb, t->qa, t->qb);
+    set4(sl + 8, src ? slot_error(p, err) : 0, 0, 0, 0);
     slot_magnitudes(p->deg, src, src != NULL, p->gmag + (size_t)slot * nn);
     if (!src) {
         memset(dst, 0, per * p->real);
@@ -430,7 +446,8 @@ static void layout_body(void *arg, int w, size_t begin, size_t end)
     size_t ntiles = (size_t)p->tx * p->ty,
            per = (size_t)n * n * as__plan_row_len(p->deg);
     const double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
-                 *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
+                 *lv = wb + ntiles * AS_PLAN_MAX_SLABS,
+                 *er = lv + ntiles * AS_PLAN_MAX_SLABS;
     for (size_t i = begin; i < end; i++) {
         const as__plan_tile *to = &p->tout[i];
         if (p->tile_slot[i] < 0)
@@ -442,7 +459,7 @@ static void layout_body(void *arg, int w, size_t begin, size_t end)
             size_t o = i * AS_PLAN_MAX_SLABS + k;
             int live = k < to->count && lv[o];
             fill_slot(p, &p->tiles[i], p->tile_slot[i] + k, per,
-                      live ? src : NULL, wa[o], wb[o]);
+                      live ? src : NULL, wa[o], wb[o], er[o]);
             if (live)
                 src += per;
         }
@@ -536,7 +553,8 @@ static void tiles_body(void *arg, int w, size_t begin, size_t end)
     as__plan_scratch *s = &p->scr[w];
     size_t ntiles = (size_t)p->tx * p->ty;
     double *wa = p->slabw, *wb = wa + ntiles * AS_PLAN_MAX_SLABS,
-           *lv = wb + ntiles * AS_PLAN_MAX_SLABS;
+           *lv = wb + ntiles * AS_PLAN_MAX_SLABS,
+           *er = lv + ntiles * AS_PLAN_MAX_SLABS;
     for (size_t i = begin; i < end; i++) {
         as__plan_tile *to = &p->tout[i];
         *to = (as__plan_tile){.worker = w, .first = s->nstage};
@@ -546,7 +564,7 @@ static void tiles_body(void *arg, int w, size_t begin, size_t end)
         as_status st;
         size_t o = i * AS_PLAN_MAX_SLABS;
         to->count = tile_slabs(p, s, j->eq, j->fr, i, wa + o, wb + o, live,
-                               to, &st);
+                               er + o, to, &st);
         if (st != AS_OK) {
             to->count = 0;
             if (s->fail_tile < 0 || (size_t)s->fail_tile > i) {
@@ -589,7 +607,7 @@ static as_status compute_tiles(as_plan *p, const as_equation *eq,
     if (st != AS_OK)
         return st;
     if (!as__grow((void **)&p->slabw, &p->slabw_cap,
-                  ntiles * AS_PLAN_MAX_SLABS * 3 * sizeof(double)) ||
+                  ntiles * AS_PLAN_MAX_SLABS * 4 * sizeof(double)) ||
         !as__grow((void **)&p->tout, &p->tout_cap,
                   ntiles * sizeof *p->tout))
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu tiles of "

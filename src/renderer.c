@@ -876,8 +876,7 @@ typedef struct retrace_in {
     const as_equation *eq;
     const as_clip *clip;
     const as_style *style;
-    int on;      /* list the uncertain pixels (drawing in float)  */
-    int retrace; /* and trace them again (precision AUTO)         */
+    int retrace; /* trace the listed ones again (see retraces)    */
 } retrace_in;
 
 /* The pixels the ray pass listed as uncertain, traced again in double
@@ -1040,15 +1039,12 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     gl->BindVertexArray(r->vao);
     gl->Viewport(0, 0, r->fr.width, r->fr.height);
     gl->BindFramebuffer(GL_FRAMEBUFFER, r->fbo);
-    if (rin->on) {
-        static const GLuint zero[4];
-        scratch(r, AS_BIND_UNCERTAIN,
-                16 + 4 * (size_t)r->fr.width * r->fr.height);
-        gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_UNCERTAIN]);
-        gl->BufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof zero, zero);
-        gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_UNCERTAIN,
-                           r->buf[AS_BIND_UNCERTAIN]);
-    }
+    static const GLuint zeros[4];
+    scratch(r, AS_BIND_UNCERTAIN, 16 + 4 * (size_t)r->fr.width * r->fr.height);
+    gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_UNCERTAIN]);
+    gl->BufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof zeros, zeros);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_UNCERTAIN,
+                       r->buf[AS_BIND_UNCERTAIN]);
     gl->UseProgram(p->raycast);
     static const GLuint zero = 0;
     if (profile) { /* count the root finder's iterations */
@@ -1063,7 +1059,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
     if (precond)
         coarse_pass(r, profile);
     gl->Uniform1i(0, profile);
-    gl->Uniform1i(1, rin->on);
+    gl->Uniform1i(1, 1); /* list the uncertain pixels */
     /* pixels outside the drawn blocks are misses */
     static const float miss[4] = {AS_DEPTH_MISS, 0, 0, 0}, far[4] = {3.0e38f};
     gl->ClearBufferfv(GL_COLOR, 0, r->bg);
@@ -1090,7 +1086,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
             (double)total / ((double)r->fr.width * r->fr.height);
     }
     as_status st;
-    if (rin->on && fd->nslots > 0 &&
+    if (fd->nslots > 0 &&
         (st = retrace_uncertain(r, p, fd, rin, stats)) != AS_OK)
         return st;
     if (profile)
@@ -1181,6 +1177,15 @@ static void ensure_pool(as_renderer *r, int threads)
     r->pool_threads = n;
 }
 
+/* Whether a frame's uncertain pixels are traced again on the CPU: in
+ * AUTO (drawn in float) and in DOUBLE, whose slabs' interpolation error
+ * can exceed its rounding (docs/DESIGN.md, "Double that vouches for
+ * itself"); FLOAT only counts them. */
+static int retraces(const as_render_opts *o)
+{
+    return o->precision != AS_PRECISION_FLOAT;
+}
+
 /* The program set a frame with these options draws with, and the
  * programs of it that run_passes will use; known before the plan, so
  * that the programs build while it runs. */
@@ -1192,20 +1197,20 @@ static void frame_programs(const as_render_opts *o, int deg,
                      ? as__kernels_rolled(deg)
                      : o->kernels == AS_KERNELS_ROLLED;
     /* the bound per coefficient pays where uncertain pixels are traced
-     * again (AUTO); float alone only counts them, with the cheaper bound
-     * (docs/DESIGN.md, "The bound per coefficient only where it pays") */
-    int coeff_bound = precision == AS_PRECISION_FLOAT &&
-                      o->precision == AS_PRECISION_AUTO;
+     * again (AUTO, DOUBLE); float alone only counts them, with the
+     * cheaper bound (docs/DESIGN.md, "The bound per coefficient only
+     * where it pays") */
+    int coeff_bound = retraces(o);
     *key = (program_set){deg, precision, o->method,
                          o->coeffs == AS_COEFFS_FULL_PIXEL, rolled,
                          (int)o->singularities, coeff_bound,
                          0, 0, 0, 0, 0, 0};
-    /* the re-trace patches only in AUTO */
+    /* the re-trace patches only in AUTO and DOUBLE */
     *need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
             PROG_BIT(PROG_EDGES);
     if (!o->no_antialias)
         *need |= PROG_BIT(PROG_AA) | PROG_BIT(PROG_BLEND);
-    if (precision == AS_PRECISION_FLOAT && o->precision == AS_PRECISION_AUTO)
+    if (coeff_bound)
         *need |= PROG_BIT(PROG_PATCH);
 }
 
@@ -1326,9 +1331,7 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
         return st;
     double t3 = now_ms();
     stats->t_upload_ms = t3 - t2;
-    retrace_in rin = {scene->eq, &clip, &style,
-                      pl->precision == AS_PRECISION_FLOAT,
-                      o->precision == AS_PRECISION_AUTO};
+    retrace_in rin = {scene->eq, &clip, &style, retraces(o)};
     st = run_passes(r, p, pl, &rin, !o->no_antialias, precond, stats,
                     o->profile);
     stats->t_gpu_ms = now_ms() - t3;

@@ -126,37 +126,82 @@ static void against_certified(as_backend b, as_root_method m)
                  100 * REQUIRE);
 }
 
+/* One frame against the certified renderer: the agreement, the frame's
+ * statistics, the certified hits it misses and the hits it draws where
+ * the certified renderer proves a miss. */
+typedef struct certified_check {
+    as_agreement a;
+    as_render_stats st;
+    int lost, wrong;
+} certified_check;
+
+/* *c for file's scene at size x size, drawn with o through EGL. */
+static void check_frame(const char *file, int size, const as_render_opts *o,
+                        certified_check *c)
+{
+    as_renderer_desc d = {.backend = AS_BACKEND_EGL_SURFACELESS};
+    as_renderer *r = NULL;
+    TU_OK(as_renderer_create(&d, &r));
+    as_scene s;
+    tu_load_surface(&s, file);
+    size_t np = (size_t)size * size;
+    float *depth = malloc(np * sizeof *depth);
+    double *w = malloc(np * sizeof *w);
+    uint8_t *status = malloc(np);
+    assert_true(depth && w && status);
+    TU_OK(as_renderer_draw(r, &s, size, size, o, &c->st));
+    TU_OK(as_renderer_read(r, NULL, depth));
+    TU_OK(as_exact_render(&s, size, size, NULL, w, NULL, NULL, status, NULL));
+    as_exact_compare((int)np, status, w, depth, TOL, &c->a);
+    c->lost = c->wrong = 0;
+    for (size_t i = 0; i < np; i++) {
+        c->lost += status[i] == AS_EXACT_HIT && depth[i] < 0;
+        c->wrong += status[i] == AS_EXACT_MISS && depth[i] >= 0;
+    }
+    free(depth);
+    free(w);
+    free(status);
+    as_scene_free(&s);
+    as_renderer_destroy(r);
+}
+
 /* The comparison sees a frame that is wrong: the Barth decic in float32
  * with one depth slab, which test_gl's probe test shows to be off. */
 static void test_sees_float_error(void **state)
 {
     (void)state;
     TU_NEEDS_GL();
-    enum { S = 128 };
-    as_renderer_desc d = {.backend = AS_BACKEND_EGL_SURFACELESS};
-    as_renderer *r = NULL;
-    TU_OK(as_renderer_create(&d, &r));
-    as_scene s;
-    tu_load_surface(&s, "barth10.surf");
-    float *depth = malloc(S * S * sizeof *depth);
-    double *w = malloc(S * S * sizeof *w);
-    uint8_t *status = malloc(S * S);
-    assert_true(depth && w && status);
     as_render_opts o = {.precision = AS_PRECISION_FLOAT, .slabs = 1};
-    as_render_stats st;
-    TU_OK(as_renderer_draw(r, &s, S, S, &o, &st));
-    TU_OK(as_renderer_read(r, NULL, depth));
-    TU_OK(as_exact_render(&s, S, S, NULL, w, NULL, NULL, status, NULL));
-    as_agreement a;
-    as_exact_compare(S * S, status, w, depth, TOL, &a);
+    certified_check c;
+    check_frame("barth10.surf", 128, &o, &c);
     printf("    barth10.surf in float, one slab: |dw| <= 1e-4 on %.3f%% of "
-           "hits, %d behind\n", 100 * a.depth, a.behind);
-    assert_true(a.depth < REQUIRE);
-    free(depth);
-    free(w);
-    free(status);
-    as_scene_free(&s);
-    as_renderer_destroy(r);
+           "hits, %d behind\n", 100 * c.a.depth, c.a.behind);
+    assert_true(c.a.depth < REQUIRE);
+}
+
+/* --precision double vouches for itself: Seepferdchen in its own clip at
+ * 96x96 without antialiasing, where double alone once drew a hit on a
+ * pixel the certified renderer proves a miss (its slabs' interpolation
+ * error is far above double's rounding), agrees with the certified
+ * renderer on every pixel it does not call ambiguous, with its uncertain
+ * pixels listed and traced again. */
+static void test_double_vouches(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_render_opts o = {.precision = AS_PRECISION_DOUBLE,
+                        .no_antialias = 1};
+    certified_check c;
+    check_frame("seepferdchen.surf", 96, &o, &c);
+    printf("    seepferdchen.surf in double: %d uncertain, %d traced again; "
+           "%d lost, %d drawn where none, %d behind, |dw| <= 1e-4 on "
+           "%.3f%%\n", c.st.uncertain_pixels, c.st.retraced_pixels, c.lost,
+           c.wrong, c.a.behind, 100 * c.a.depth);
+    assert_int_equal(c.st.precision, AS_PRECISION_DOUBLE);
+    assert_true(c.st.uncertain_pixels > 0);
+    assert_int_equal(c.st.retraced_pixels, c.st.uncertain_pixels);
+    assert_int_equal(c.lost + c.wrong + c.a.behind, 0);
+    assert_true(c.a.depth >= REQUIRE);
 }
 
 static void test_certified_egl(void **state)
@@ -195,6 +240,7 @@ int main(void)
         cmocka_unit_test(test_certified_knot_egl),
         cmocka_unit_test(test_certified_knot_osmesa),
         cmocka_unit_test(test_sees_float_error),
+        cmocka_unit_test(test_double_vouches),
     };
     return tu_gl_exit(cmocka_run_group_tests(tests, NULL, free_cache));
 }
