@@ -560,6 +560,8 @@ typedef struct as_render_stats {
     int tiles_total, tiles_active, slabs;
     int slabs_empty;        /* slabs skipped: f has one sign throughout    */
     double vff_max_coef;    /* largest |g_ijk| over tiles, before scaling  */
+    double vff_max_err;     /* largest interpolation error estimate of a
+                               live slab, relative to its largest |g_ijk| */
     int aa_pixels;          /* pixels the silhouette pass supersampled     */
     int nonfinite_pixels;   /* pixels whose result was NaN/inf (flagged)   */
     int octree_cells;       /* cells of the clip region that may hold f = 0*/

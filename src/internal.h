@@ -485,12 +485,13 @@ typedef struct as__plan_scratch {
 } as__plan_scratch;
 
 /* A tile's slabs as a worker left them: how many, the worker and the
- * first of its staged slabs that hold the live ones, the splits, and the
- * largest |g| before scaling. */
+ * first of its staged slabs that hold the live ones, the splits, the
+ * largest |g| before scaling and the largest error estimate of a live
+ * slab. */
 typedef struct as__plan_tile {
     int count, worker, split;
     size_t first;
-    double gmax;
+    double gmax, err;
 } as__plan_tile;
 
 /* One frame, planned on the CPU: the tiles with their own frustum part
@@ -524,7 +525,7 @@ typedef struct as_plan {
     as_precision precision; /* FLOAT or DOUBLE: what the frame is drawn in */
     /* The planning part of the frame's statistics: tiles_total,
      * tiles_active, slabs, slabs_empty, slabs_split, octree_cells,
-     * vff_max_coef, precision (the timings stay zero). */
+     * vff_max_coef, vff_max_err, precision (the timings stay zero). */
     as_render_stats stats;
     /* The octree of the last equation and clip region (kept while they
      * stay: it does not depend on the view), and each tile's occupied

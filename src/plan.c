@@ -329,8 +329,8 @@ static int halve(as__plan_scratch *s, int d, as_slab_est *e, int *npend,
  * from its slab by subdivision in double where that keeps the error
  * estimate small (docs/DESIGN.md, "Per-slab precision"), else from f.
  * Each live slab's coefficients go to the worker's staging buffer s;
- * ranges, liveness and error estimates to wa, wb, live, err; the splits
- * and largest |g| to *out. Returns the count. */
+ * ranges, liveness and error estimates to wa, wb, live, err; the splits,
+ * largest |g| and largest live error to *out. Returns the count. */
 static int tile_slabs(const as_plan *p, as__plan_scratch *s,
                       const as_equation *eq, const as_frustum *fr,
                       size_t ti, double *wa, double *wb, int *live,
@@ -371,6 +371,7 @@ static int tile_slabs(const as_plan *p, as__plan_scratch *s,
         live[k] = e.live;
         err[k] = e.err;
         if (e.live) {
+            out->err = fmax(out->err, e.err);
             if (!as__grow((void **)&s->stage, &s->stage_cap,
                           (s->nstage + 1) * per * sizeof(double))) {
                 *st = as__fail(AS_ERR_NOMEM, "out of memory for slabs");
@@ -629,6 +630,7 @@ static as_status compute_tiles(as_plan *p, const as_equation *eq,
         smax = AS_MAX(smax, p->tout[i].count);
         p->stats.slabs_split += p->tout[i].split;
         p->stats.vff_max_coef = fmax(p->stats.vff_max_coef, p->tout[i].gmax);
+        p->stats.vff_max_err = fmax(p->stats.vff_max_err, p->tout[i].err);
     }
     return lay_out_slots(p, smax, per, pool);
 }

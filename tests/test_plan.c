@@ -9,6 +9,7 @@
 
 #include "internal.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -365,6 +366,44 @@ static void test_precision_and_splitting(void **state)
     plan_scene(&s, W, H, &o, &fr, &p);
     assert_int_equal(p.precision, AS_PRECISION_DOUBLE);
     assert_int_equal(p.real, 8);
+    as__plan_free(&p);
+    as_scene_free(&s);
+}
+
+/* The largest error field of p's slots (float 8 of each; 9-11 zero). */
+static double largest_slot_error(const as_plan *p)
+{
+    double m = 0;
+    for (int sl = 0; sl < p->nslots; sl++) {
+        const float *f = p->slots + AS_PLAN_SLOT_FLOATS * sl;
+        assert_true(f[8] >= 0);
+        assert_true(f[9] == 0 && f[10] == 0 && f[11] == 0);
+        m = fmax(m, f[8]);
+    }
+    return m;
+}
+
+/* Each slot carries the error its rays have beyond their rounding: in
+ * double twice the largest interpolation error estimate, rounded up (the
+ * plan's statistics have the largest), which at degree 16 in the default
+ * sphere is far above double's rounding bound; in float none. */
+static void test_slot_errors(void **state)
+{
+    (void)state;
+    as_scene s;
+    as_frustum fr;
+    as_plan p;
+    plan_default_clip(&s, AS_PRECISION_DOUBLE, &fr, &p);
+    double e = p.stats.vff_max_err, m = largest_slot_error(&p);
+    printf("    double: largest estimate %.3g, largest slot error %.3g\n", e,
+           m);
+    assert_true(e > 8.0 * (p.deg + 1) * DBL_EPSILON);
+    assert_true(m >= 2 * e && m <= 2 * e * (1 + 1e-5));
+    as__plan_free(&p);
+    as_scene_free(&s);
+    plan_default_clip(&s, AS_PRECISION_AUTO, &fr, &p);
+    assert_true(p.stats.vff_max_err > 0);
+    assert_true(largest_slot_error(&p) == 0);
     as__plan_free(&p);
     as_scene_free(&s);
 }
@@ -769,6 +808,7 @@ int main(void)
         cmocka_unit_test(test_column_tables),
         cmocka_unit_test(test_precision_and_splitting),
         cmocka_unit_test(test_split_halves),
+        cmocka_unit_test(test_slot_errors),
         cmocka_unit_test(test_retrace_matches_reference),
         cmocka_unit_test(test_retrace_from_slab),
         cmocka_unit_test(test_coeff_err_bound),

@@ -500,7 +500,8 @@ static int render_gpu(const options *o, const as_scene *s, image *img,
         fprintf(stderr, "backend %s (%s)\nset-up %.2f ms, upload %.2f ms, "
                 "gpu %.2f ms, compile %.1f ms (%d programs from the cache, %d "
                 "built); octree %d cells; tiles %d of %d active, %d slabs "
-                "each (%d empty, %d split); max |g| %.3g; %s precision, %d "
+                "each (%d empty, %d split); max |g| %.3g, interpolation "
+                "error %.2g; %s precision, %d "
                 "pixels uncertain, %d traced again in double (%d in balls, %.1f "
                 "ms); %d "
                 "pixels antialiased\n",
@@ -508,7 +509,7 @@ static int render_gpu(const options *o, const as_scene *s, image *img,
                 st.t_setup_ms, st.t_upload_ms, st.t_gpu_ms, st.t_compile_ms,
                 st.programs_loaded, st.programs_built, st.octree_cells,
                 st.tiles_active, st.tiles_total, st.slabs, st.slabs_empty,
-                st.slabs_split, st.vff_max_coef,
+                st.slabs_split, st.vff_max_coef, st.vff_max_err,
                 st.precision == AS_PRECISION_DOUBLE ? "double" : "float",
                 st.uncertain_pixels, st.retraced_pixels, st.ball_pixels,
                 st.t_retrace_ms,
