@@ -617,6 +617,33 @@ const as_frustum *as_renderer_frustum(const as_renderer *r);
 /* The GL name of the last frame's colour texture (for a viewer to blit). */
 unsigned as_renderer_color_texture(const as_renderer *r);
 
+/* ------------------------------------------------------------------ */
+/* CPU ray caster (the GL renderer's method on the CPU, in double)    */
+/* ------------------------------------------------------------------ */
+
+/* The GL renderer's frame plan and ray casting run on the CPU's cores
+ * in double, without GL: where no GPU is present it is quicker than
+ * llvmpipe at low and middle degrees (docs/DESIGN.md, "The CPU ray
+ * caster"). Each pixel's answer is checked against its error bound as
+ * with AS_PRECISION_DOUBLE and the pixels in doubt are traced again from
+ * f; silhouettes get 2x2 samples as in the GL renderer. A renderer keeps
+ * the last equation's octree and its threads between frames. */
+typedef struct as_cpu_renderer as_cpu_renderer;
+
+as_status as_cpu_renderer_create(as_cpu_renderer **out);
+void as_cpu_renderer_destroy(as_cpu_renderer *r);
+/* Draw a frame of scene into rgba (width * height * 4 bytes, 8-bit RGBA,
+ * row 0 at the bottom) and depth (may be NULL; w per pixel as
+ * as_renderer_read's). opts (may be NULL): method, tiles, slabs,
+ * no_antialias, threads and draft as for as_renderer_draw; precision is
+ * always double; singularities must be off (AS_ERR_ARG). stats (may be
+ * NULL): t_setup_ms is the plan, t_gpu_ms the tracing on the CPU. */
+as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
+                               int width, int height,
+                               const as_render_opts *opts,
+                               uint8_t *rgba, float *depth,
+                               as_render_stats *stats);
+
 #ifdef __cplusplus
 }
 #endif

@@ -468,6 +468,8 @@ typedef struct as_plan_opts {
     int draft;                /* nonzero: an octree built for this frame
                                  gets AS_OCTREE_DRAFT_LEVELS levels at most
                                  (as_render_opts.draft)                   */
+    int max_levels;           /* nonzero: the octree gets at most this many
+                                 levels (the CPU ray caster's choice)     */
 } as_plan_opts;
 
 /* One worker's scratch for the tiles' slabs (plan.c): the VFF's work
@@ -564,6 +566,16 @@ uint64_t as__plan_octree_id(const as_equation *eq, const as_frustum *fr,
  * frame with that key uses instead of building its own; o is left empty
  * (p owns its cells). */
 void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key);
+
+/* The pixel blocks of side `side` (bx x by of them, row-major from the
+ * bottom-left) that a frame planned in pl must trace: out[b] = 1 where
+ * the block meets an active tile and the image rectangle, widened by a
+ * pixel, of some cell of the frame's octree o (the surface lies in those
+ * cells, so every other ray misses: docs/DESIGN.md, "The ray pass on
+ * llvmpipe"); without an octree (o NULL) every block of an active
+ * tile. */
+void as__plan_blocks(const as_plan *pl, const as_octree *o, int side,
+                     int bx, int by, unsigned char *out);
 
 /* ---- the first frame's octree built ahead (plan_ahead.c) ---- */
 

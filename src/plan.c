@@ -150,7 +150,8 @@ void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key)
  * fitted to it. */
 static as_status fit_to_octree(as_plan *p, const as_equation *eq,
                                const as_frustum *fr, const as_clip *clip,
-                               int whole_depth, int draft, as__pool *pool)
+                               int whole_depth, int draft, int max_levels,
+                               as__pool *pool)
 {
     size_t nt = (size_t)p->tx * p->ty;
     if (whole_depth) { /* every depth bin of every tile, no octree */
@@ -171,6 +172,10 @@ static as_status fit_to_octree(as_plan *p, const as_equation *eq,
          * drafts draw as other frames do there */
         key ^= (uint64_t)(levels ^ AS_OCTREE_DRAFT_LEVELS) << 56;
         levels = AS_OCTREE_DRAFT_LEVELS;
+    }
+    if (max_levels > 0 && levels > max_levels) {
+        key ^= (uint64_t)(levels ^ max_levels) << 56;
+        levels = max_levels;
     }
     if (!p->oct_built || p->oct_key != key) {
         as__octree_free(&p->oct);
@@ -686,22 +691,30 @@ static void column_tables(int d, const void *g, double width, int tw,
     }
 }
 
-/* With AS_COEFFS_COLUMNS_CPU: every slot's column tables, into p->h (H,
- * then HU, h_bytes each). */
-static as_status cpu_columns(as_plan *p)
+/* Slots begin..end-1 of the plan's column tables (cpu_columns). */
+static void columns_body(void *arg, int worker, size_t begin, size_t end)
 {
+    as_plan *p = arg;
     int n = p->deg + 1, rl = as__plan_row_len(p->deg);
     size_t per_slot = (size_t)n * n * rl, per_cols = (size_t)p->tw * n * rl;
-    size_t real = p->real;
+    char *h = p->h, *hu = h + p->h_bytes;
+    (void)worker;
+    for (size_t s = begin; s < end; s++) {
+        const float *sl = p->slots + AS_PLAN_SLOT_FLOATS * s;
+        column_tables(p->deg, (char *)p->g + s * per_slot * p->real,
+                      sl[1] - sl[0], p->tw, p->real,
+                      h + s * per_cols * p->real, hu + s * per_cols * p->real);
+    }
+}
+
+/* With AS_COEFFS_COLUMNS_CPU: every slot's column tables, into p->h (H,
+ * then HU, h_bytes each), on the pool's threads. */
+static as_status cpu_columns(as_plan *p, as__pool *pool)
+{
     if (!as__grow(&p->h, &p->h_cap, 2 * p->h_bytes))
         return as__fail(AS_ERR_NOMEM, "out of memory for column tables");
-    char *h = p->h, *hu = h + p->h_bytes;
-    for (int s = 0; s < p->nslots; s++) {
-        const float *sl = p->slots + AS_PLAN_SLOT_FLOATS * s;
-        column_tables(p->deg, (char *)p->g + s * per_slot * real,
-                      sl[1] - sl[0], p->tw, real, h + s * per_cols * real,
-                      hu + s * per_cols * real);
-    }
+    as__pool_run(pool, &(as__pool_loop){.n = (size_t)p->nslots, .chunk = 1,
+                                        .body = columns_body, .arg = p});
     return AS_OK;
 }
 
@@ -732,12 +745,13 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
     p->stats.precision = p->precision;
     p->real = p->precision == AS_PRECISION_DOUBLE ? 8 : 4;
     if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.draft,
-                            o.pool)) != AS_OK ||
+                            o.max_levels, o.pool)) != AS_OK ||
         (st = compute_tiles(p, eq, &frc, o.pool)) != AS_OK)
         return st;
     p->h_bytes = (size_t)AS_MAX(p->nslots, 1) * p->tw * (p->deg + 1) *
                  as__plan_row_len(p->deg) * p->real;
-    if (o.coeffs == AS_COEFFS_COLUMNS_CPU && (st = cpu_columns(p)) != AS_OK)
+    if (o.coeffs == AS_COEFFS_COLUMNS_CPU &&
+        (st = cpu_columns(p, o.pool)) != AS_OK)
         return st;
     p->stats.tiles_total = p->tx * p->ty;
     p->stats.tiles_active = p->nslots / p->slabs;
@@ -806,4 +820,40 @@ int as__octree_levels_for_degree(int d)
     if (d <= 6)
         return AS_OCTREE_LEVELS + 1;
     return AS_OCTREE_LEVELS;
+}
+
+/* ---- the pixel blocks a frame's rays may hit the surface in ---- */
+
+/* Whether block (i, j) of side `side` meets an active tile of the plan. */
+static int block_in_tiles(const as_plan *pl, int side, int i, int j)
+{
+    int tx0 = i * side / pl->tw, ty0 = j * side / pl->th;
+    int tx1 = AS_MIN(((i + 1) * side - 1) / pl->tw, pl->tx - 1);
+    int ty1 = AS_MIN(((j + 1) * side - 1) / pl->th, pl->ty - 1);
+    for (int ty = ty0; ty <= ty1; ty++)
+        for (int tx = tx0; tx <= tx1; tx++)
+            if (pl->tile_slot[(size_t)ty * pl->tx + tx] >= 0)
+                return 1;
+    return 0;
+}
+
+void as__plan_blocks(const as_plan *pl, const as_octree *o, int side,
+                     int bx, int by, unsigned char *out)
+{
+    memset(out, !o, (size_t)bx * by);
+    for (int c = 0; o && c < o->ncells; c++) {
+        const double *rect = pl->foot + 6 * (size_t)c;
+        /* fmax/fmin also map an unbounded (or NaN) side to the image's */
+        double x0 = fmax(floor((rect[0] - 1) / side), 0);
+        double x1 = fmin(floor((rect[1] + 1) / side), bx - 1);
+        double y0 = fmax(floor((rect[2] - 1) / side), 0);
+        double y1 = fmin(floor((rect[3] + 1) / side), by - 1);
+        for (int j = (int)y0; j <= y1; j++)
+            for (int i = (int)x0; i <= x1; i++)
+                out[(size_t)j * bx + i] = 1;
+    }
+    for (int j = 0; j < by; j++)
+        for (int i = 0; i < bx; i++)
+            if (out[(size_t)j * bx + i] && !block_in_tiles(pl, side, i, j))
+                out[(size_t)j * bx + i] = 0;
 }

@@ -931,44 +931,6 @@ static as_status retrace_uncertain(as_renderer *r, const program_set *p,
     return check_gl(r, "tracing uncertain pixels again");
 }
 
-/* Whether a pixel block meets an active tile of the plan. */
-static int block_in_tiles(const as_plan *pl, int i, int j)
-{
-    int tx0 = i * PIXEL_BLOCK / pl->tw, ty0 = j * PIXEL_BLOCK / pl->th;
-    int tx1 = AS_MIN(((i + 1) * PIXEL_BLOCK - 1) / pl->tw, pl->tx - 1);
-    int ty1 = AS_MIN(((j + 1) * PIXEL_BLOCK - 1) / pl->th, pl->ty - 1);
-    for (int ty = ty0; ty <= ty1; ty++)
-        for (int tx = tx0; tx <= tx1; tx++)
-            if (pl->tile_slot[(size_t)ty * pl->tx + tx] >= 0)
-                return 1;
-    return 0;
-}
-
-/* Mark the pixel blocks of active tiles that some kept octree cell's image
- * rectangle (widened by a pixel) meets: the surface lies in those cells,
- * so every other pixel's ray misses (docs/DESIGN.md, "The ray pass on
- * llvmpipe"). Without an octree every block of an active tile is marked. */
-static void mark_blocks(as_renderer *r, const as_plan *pl,
-                        const as_octree *o, int bx, int by)
-{
-    memset(r->blocks, !o, (size_t)bx * by);
-    for (int c = 0; o && c < o->ncells; c++) {
-        const double *rect = pl->foot + 6 * (size_t)c; /* the plan's */
-        /* fmax/fmin also map an unbounded (or NaN) side to the image's */
-        double x0 = fmax(floor((rect[0] - 1) / PIXEL_BLOCK), 0);
-        double x1 = fmin(floor((rect[1] + 1) / PIXEL_BLOCK), bx - 1);
-        double y0 = fmax(floor((rect[2] - 1) / PIXEL_BLOCK), 0);
-        double y1 = fmin(floor((rect[3] + 1) / PIXEL_BLOCK), by - 1);
-        for (int j = (int)y0; j <= y1; j++)
-            for (int i = (int)x0; i <= x1; i++)
-                r->blocks[(size_t)j * bx + i] = 1;
-    }
-    for (int j = 0; j < by; j++)
-        for (int i = 0; i < bx; i++)
-            if (r->blocks[(size_t)j * bx + i] && !block_in_tiles(pl, i, j))
-                r->blocks[(size_t)j * bx + i] = 0;
-}
-
 /* The ray pass's points into r->vbo: one per marked block (block_point).
  * o: the frame's octree, NULL for none; pl: the frame's plan. Returns the
  * vertex count (0 on running out of memory: *st). */
@@ -986,7 +948,7 @@ static int live_blocks(as_renderer *r, const as_plan *pl,
                        nb);
         return 0;
     }
-    mark_blocks(r, pl, o, bx, by);
+    as__plan_blocks(pl, o, PIXEL_BLOCK, bx, by, r->blocks);
     int nv = 0;
     for (int j = 0; j < by; j++)
         for (int i = 0; i < bx; i++)

@@ -30,9 +30,25 @@ for t in test_gl test_soak test_accuracy test_cache test_kernels \
     grep -q 'PASSED  \] [1-9]' "$tmp/out" && bad "$t without GL passed a test"
 done
 # The CPU-only programs do not need GL.
-for t in test_plan test_scene test_reference; do
+for t in test_plan test_scene test_reference test_caster; do
     nogl "$build/tests/$t" >"$tmp/out" 2>&1 ||
         bad "$t failed without GL: $(tail -n 3 "$tmp/out")"
 done
+# algsurf-render's CPU back ends draw without GL: the CPU ray caster's
+# picture (without antialiasing) is the reference renderer's, within
+# imgcmp's tolerance of 8 levels, on all but 0.1% of the pixels.
+for b in cpu cpu-fast; do
+    nogl "$build/algsurf-render" surfaces/barth6.surf -s 160x120 --no-aa \
+        --backend $b -o "$tmp/$b.png" >"$tmp/out" 2>&1 ||
+        bad "--backend $b without GL: $(tail -n 2 "$tmp/out")"
+done
+if [ -f "$tmp/cpu.png" ] && [ -f "$tmp/cpu-fast.png" ]; then
+    n=$("$build/tests/imgcmp" diff "$tmp/cpu.png" "$tmp/cpu-fast.png")
+    [ "${n:-99999}" -le 19 ] ||
+        bad "--backend cpu-fast differs from --backend cpu on ${n:-?} pixels"
+fi
+nogl "$build/algsurf-render" surfaces/barth6.surf -s 64x64 --backend cpu-fast \
+    --singularities mark -o "$tmp/sing.png" >"$tmp/out" 2>&1 ||
+    bad "--backend cpu-fast --singularities mark failed: $(tail -n 2 "$tmp/out")"
 [ $failed = 0 ] && echo "cli_nogl: without GL the GL tests skip (exit 77) and the rest pass"
 exit $failed

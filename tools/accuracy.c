@@ -20,7 +20,9 @@ static const char usage[] =
     "                        (a sphere of radius 3); default all three\n"
     "      --paths LIST      of gpu (float or as chosen: the default\n"
     "                        options), double (--precision double), cpu\n"
-    "                        (the double reference renderer); default all\n"
+    "                        (the double reference renderer), fast (the\n"
+    "                        CPU ray caster, --backend cpu-fast); default\n"
+    "                        gpu, double and cpu\n"
     "  -b, --backend NAME    GL back end: auto (default), egl, egl-device,\n"
     "                        egl-surfaceless, osmesa\n"
     "      --reference R     exact (the certified renderer, default) or\n"
@@ -42,11 +44,12 @@ static const char usage[] =
     "2 a bad surface file, 3 rendering failed, 5 a row fell short.\n";
 
 enum { CLIP_OWN, CLIP_DEFAULT, CLIP_R3, NCLIPS };
-enum { PATH_GPU, PATH_DOUBLE, PATH_CPU, NPATHS };
+enum { PATH_GPU, PATH_DOUBLE, PATH_CPU, PATH_FAST, NPATHS };
 enum { REF_EXACT, REF_DOUBLE, NREFS };
 static const char *const ref_names[NREFS] = {"exact", "double"};
 static const char *const clip_names[NCLIPS] = {"own", "default", "r3"};
-static const char *const path_names[NPATHS] = {"gpu", "double", "cpu"};
+static const char *const path_names[NPATHS] = {"gpu", "double", "cpu",
+                                               "fast"};
 
 typedef struct settings {
     int w, h, strict, reference, no_behind, no_aa;
@@ -160,11 +163,32 @@ static int load(const char *path, int clip, as_scene *s)
     return 0;
 }
 
+/* The renderers of the paths, made on first use. */
+typedef struct renderers {
+    as_renderer *gl;
+    as_cpu_renderer *caster;
+} renderers;
+
 /* The depth of one path (and the GPU's stats); 0 or EXIT_RENDER. */
-static int render_path(as_renderer **r, const settings *S, const as_scene *s,
+static int render_path(renderers *R, const settings *S, const as_scene *s,
                        int path, float *depth, as_render_stats *st)
 {
+    as_renderer **r = &R->gl;
     memset(st, 0, sizeof *st);
+    if (path == PATH_FAST) {
+        size_t n = (size_t)S->w * S->h;
+        uint8_t *rgba = malloc(n * 4);
+        as_render_opts o = {.no_antialias = S->no_aa};
+        as_status rs = rgba ? AS_OK : AS_ERR_NOMEM;
+        if (rs == AS_OK && !R->caster)
+            rs = as_cpu_renderer_create(&R->caster);
+        if (rs == AS_OK)
+            rs = as_cpu_renderer_draw(R->caster, s, S->w, S->h, &o, rgba,
+                                      depth, st);
+        free(rgba);
+        return rs == AS_OK ? 0
+                           : cli_fail(EXIT_RENDER, "%s", as_error_message());
+    }
     if (path == PATH_CPU) {
         as_ref_desc d = {0};
         if (as_reference_render(s, S->w, S->h, &d, depth, NULL, NULL) !=
@@ -275,7 +299,7 @@ static void cache_write(const char *name, const settings *S,
 }
 
 /* The reference of scene s (loaded from file `path`); 0 or EXIT_RENDER. */
-static int reference(as_renderer **r, const settings *S, const char *path,
+static int reference(renderers *r, const settings *S, const char *path,
                      int clip, const as_scene *s, float *depth, ref_frame *f)
 {
     size_t n = (size_t)S->w * S->h;
@@ -311,7 +335,7 @@ static int reference(as_renderer **r, const settings *S, const char *path,
 
 /* One table row per path for one surface and clip; *bad counts rows that
  * fall short. */
-static int rows(as_renderer **r, const settings *S, const char *path,
+static int rows(renderers *r, const settings *S, const char *path,
                 int clip, int *bad)
 {
     as_scene s;
@@ -356,7 +380,7 @@ int main(int argc, char **argv)
 {
     cli_program = "algsurf-accuracy";
     settings S = {.w = 256, .h = 256, .tol = 1e-4, .require = 99.95,
-                  .clips = {1, 1, 1}, .paths = {1, 1, 1}};
+                  .clips = {1, 1, 1}, .paths = {1, 1, 1, 0}};
     int rc = parse_args(argc, argv, &S), bad = 0;
     if (rc)
         return rc;
@@ -365,12 +389,13 @@ int main(int argc, char **argv)
            ref_names[S.reference], S.require);
     printf("|--------------------|----|---------|--------|-------|-----------|"
            "-----------|-------|------|-----------|---------|--------|\n");
-    as_renderer *r = NULL;
+    renderers r = {0};
     for (int i = optind; i < argc && !rc; i++)
         for (int c = 0; c < NCLIPS && !rc; c++)
             if (S.clips[c])
                 rc = rows(&r, &S, argv[i], c, &bad);
-    as_renderer_destroy(r);
+    as_renderer_destroy(r.gl);
+    as_cpu_renderer_destroy(r.caster);
     if (rc)
         return rc;
     printf("%d rows fall short of %.2f%%\n", bad, S.require);

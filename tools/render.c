@@ -39,8 +39,11 @@ static const char usage[] =
     "  -b, --backend NAME      auto (default), egl, egl-device,\n"
     "                          egl-surfaceless, osmesa, cpu (the double-\n"
     "                          precision reference renderer, no GL needed)\n"
-    "                          or exact (certified in ball arithmetic on\n"
-    "                          the CPU, slow; no GL needed)\n"
+    "                          exact (certified in ball arithmetic on\n"
+    "                          the CPU, slow; no GL needed) or cpu-fast\n"
+    "                          (the GL path's ray casting on the CPU's\n"
+    "                          cores in double, no GL needed; quicker\n"
+    "                          than llvmpipe below degree 12 or so)\n"
     "      --precision P       auto (default: float, and the pixels float\n"
     "                          cannot be sure of traced again in double),\n"
     "                          float (alone) or double (the same with\n"
@@ -92,7 +95,8 @@ typedef struct options {
     cli_scene_opts sc;
     const char *output, *depth, *camera_json, *glsl_dir, *status_map,
         *singular_map;
-    int cpu, exact, debug, stats, no_aa, tiles, slabs, mark_singular, draft;
+    int cpu, exact, caster, debug, stats, no_aa, tiles, slabs, mark_singular,
+        draft;
     int precond; /* an as_precondition */
     as_backend backend;
     cli_sweep sweep; /* frames 0: one picture */
@@ -102,18 +106,19 @@ typedef struct options {
 /* The program's own options; 0 or an exit status. */
 static int own_option(int c, options *o)
 {
-    enum { CPU = 5, EXACT = 6 };
+    enum { CPU = 5, EXACT = 6, CASTER = 7 };
     static const char *const backends[] = {"auto", "egl", "egl-device",
                                            "egl-surfaceless", "osmesa", "cpu",
-                                           "exact"};
+                                           "exact", "cpu-fast"};
     int v = 0, r;
     switch (c) {
     case 'o': o->output = optarg; return 0;
     case 'b':
-        if ((r = cli_parse_choice("--backend", optarg, backends, 7, &v)))
+        if ((r = cli_parse_choice("--backend", optarg, backends, 8, &v)))
             return r;
         o->cpu = v == CPU;
         o->exact = v == EXACT;
+        o->caster = v == CASTER;
         o->backend = v >= CPU ? AS_BACKEND_AUTO : (as_backend)v;
         return 0;
     case O_TILES: return cli_parse_int("--tiles", optarg, 1, 64, &o->tiles);
@@ -314,6 +319,7 @@ typedef struct image {
                           flagged */
     int nsingular;
     as_frustum fr;
+    as_cpu_renderer *caster; /* --backend cpu-fast: made for the first frame */
 } image;
 
 /* Milliseconds since main started, for --stats' phases. */
@@ -469,6 +475,53 @@ static int gpu_create(const options *o, const as_scene *s, const image *img,
     return 0;
 }
 
+/* One frame's --stats line. */
+static void print_stats(const char *backend, const char *gl,
+                        const as_render_stats *st)
+{
+    fprintf(stderr, "backend %s (%s)\nset-up %.2f ms, upload %.2f ms, "
+            "gpu %.2f ms, compile %.1f ms (%d programs from the cache, %d "
+            "built); octree %d cells; tiles %d of %d active, %d slabs "
+            "each (%d empty, %d split); max |g| %.3g, interpolation "
+            "error %.2g; %s precision, %d "
+            "pixels uncertain, %d traced again in double (%d in balls, %.1f "
+            "ms); %d "
+            "pixels antialiased\n",
+            backend, gl, st->t_setup_ms, st->t_upload_ms, st->t_gpu_ms,
+            st->t_compile_ms, st->programs_loaded, st->programs_built,
+            st->octree_cells, st->tiles_active, st->tiles_total, st->slabs,
+            st->slabs_empty, st->slabs_split, st->vff_max_coef,
+            st->vff_max_err,
+            st->precision == AS_PRECISION_DOUBLE ? "double" : "float",
+            st->uncertain_pixels, st->retraced_pixels, st->ball_pixels,
+            st->t_retrace_ms, st->aa_pixels);
+}
+
+/* --backend cpu-fast: the GL renderer's method on the CPU's cores. */
+static int render_caster(const options *o, const as_scene *s, image *img)
+{
+    as_render_opts ro = {.method = o->sc.method, .tiles = o->tiles,
+                         .slabs = o->slabs, .no_antialias = o->no_aa,
+                         .draft = o->draft, .threads = o->sc.threads};
+    as_render_stats st;
+    as_status rs = AS_OK;
+    if (!img->caster)
+        rs = as_cpu_renderer_create(&img->caster);
+    if (rs == AS_OK)
+        rs = as_cpu_renderer_draw(img->caster, s, img->w, img->h, &ro,
+                                  img->rgba, img->depth, &st);
+    if (rs == AS_OK)
+        rs = as_frustum_fit(&s->camera, &s->clip, img->w, img->h, &img->fr);
+    phase(PH_READ);
+    if (rs != AS_OK)
+        return cli_fail(rs == AS_ERR_LIMIT || rs == AS_ERR_ARG ? EXIT_USAGE
+                                                               : EXIT_RENDER,
+                        "%s", as_error_message());
+    if (o->stats)
+        print_stats("cpu-fast", "the CPU's cores, double", &st);
+    return 0;
+}
+
 static int render_gpu(const options *o, const as_scene *s, image *img,
                       as_renderer *r)
 {
@@ -497,23 +550,8 @@ static int render_gpu(const options *o, const as_scene *s, image *img,
     img->fr = *as_renderer_frustum(r);
     warn_precision(o, &st);
     if (o->stats)
-        fprintf(stderr, "backend %s (%s)\nset-up %.2f ms, upload %.2f ms, "
-                "gpu %.2f ms, compile %.1f ms (%d programs from the cache, %d "
-                "built); octree %d cells; tiles %d of %d active, %d slabs "
-                "each (%d empty, %d split); max |g| %.3g, interpolation "
-                "error %.2g; %s precision, %d "
-                "pixels uncertain, %d traced again in double (%d in balls, %.1f "
-                "ms); %d "
-                "pixels antialiased\n",
-                as_renderer_backend_name(r), as_renderer_gl_string(r),
-                st.t_setup_ms, st.t_upload_ms, st.t_gpu_ms, st.t_compile_ms,
-                st.programs_loaded, st.programs_built, st.octree_cells,
-                st.tiles_active, st.tiles_total, st.slabs, st.slabs_empty,
-                st.slabs_split, st.vff_max_coef, st.vff_max_err,
-                st.precision == AS_PRECISION_DOUBLE ? "double" : "float",
-                st.uncertain_pixels, st.retraced_pixels, st.ball_pixels,
-                st.t_retrace_ms,
-                st.aa_pixels);
+        print_stats(as_renderer_backend_name(r), as_renderer_gl_string(r),
+                    &st);
     return 0;
 }
 
@@ -579,10 +617,11 @@ static int draw_frame(const options *o, const as_scene *s, image *img,
                       as_renderer *r)
 {
     phase(PH_DRAW);
-    int rc = o->exact ? render_exact(o, s, img)
-             : o->cpu ? render_cpu(o, s, img)
-                      : render_gpu(o, s, img, r);
-    if (!rc && img->singular && (o->exact || o->cpu))
+    int rc = o->exact    ? render_exact(o, s, img)
+             : o->cpu    ? render_cpu(o, s, img)
+             : o->caster ? render_caster(o, s, img)
+                         : render_gpu(o, s, img, r);
+    if (!rc && img->singular && (o->exact || o->cpu || o->caster))
         rc = singular_cpu(o, s, img);
     if (!rc && img->singular && o->stats)
         fprintf(stderr, "%d pixels flagged singular\n", img->nsingular);
@@ -726,7 +765,7 @@ int main(int argc, char **argv)
         (!img.singular && (o.mark_singular || o.singular_map)))
         rc = cli_fail(EXIT_RENDER, "out of memory for a %dx%d image", img.w,
                   img.h);
-    else if (!o.cpu && !o.exact)
+    else if (!o.cpu && !o.exact && !o.caster)
         rc = gpu_create(&o, &s, &img, &r);
     if (!rc)
         rc = o.sweep.frames ? run_sweep(&o, &s, &img, r)
@@ -739,6 +778,7 @@ int main(int argc, char **argv)
     free(img.depth);
     free(img.status);
     free(img.singular);
+    as_cpu_renderer_destroy(img.caster);
     as_scene_free(&s);
     phase(PH_END);
     if (!rc && o.stats)

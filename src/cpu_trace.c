@@ -1,0 +1,1086 @@
+/*
+ * The GL renderer's method on the CPU's cores, in double (the CPU ray
+ * caster, as_cpu_renderer_*): the same frame plan (tiles, depth slabs,
+ * each slab's view frustum form and column tables, the octree's pixel
+ * blocks), then per pixel what glsl/raycast.frag.glsl does — the ray
+ * polynomial from the column table, the first root by the root finder,
+ * the uncertain test of glsl/trace.glsl with the slab's error bound, the
+ * normal from the form's partial derivatives — and the pixels in doubt
+ * traced again from f (retrace.c). Silhouette pixels get 2x2 samples as
+ * in glsl/aa.comp.glsl. A pixel costs only its own work here: no SIMD
+ * neighbours to wait for, no GL context to start (docs/DESIGN.md, "The
+ * CPU ray caster").
+ */
+#include "internal.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* Side of the pixel blocks taken from the octree (as the GL ray pass's). */
+#define BLOCK 8
+/* Rows of pixels a worker claims at a time. */
+#define ROW_CHUNK 4
+/* The uncertain test's constants: glsl/trace.glsl's of the same names. */
+#define UNC_DW 1.0e-5
+#define UNC_GAP 5.0e-5
+#define UNC_SPREAD 2.0e-5
+#define UNC_TYPICAL 0.125
+#define UNC_SPREAD_SHARE 0.5
+#define UNC_DEPTH 16
+#define UNC_STEPS 96
+/* Edges for antialiasing: glsl/edges.comp.glsl's JUMP and CONTRAST. */
+#define AA_JUMP 0.004
+#define AA_CONTRAST (4.0 / 255.0)
+
+#define NMAX (AS_MAX_DEGREE + 1)
+
+struct as_cpu_renderer {
+    as_plan plan;
+    as__pool *pool;
+    int pool_threads;   /* the count the pool was made for (0: none yet) */
+    unsigned char *blocks, *unc;
+    uint32_t *list;     /* uncertain pixels, then their patches          */
+    uint32_t *edges;    /* silhouette pixels (x | y << 16)               */
+    float *samples;     /* 4 RGBA samples per silhouette pixel           */
+    size_t blocks_cap, unc_cap, list_cap, edges_cap, samples_cap;
+};
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+as_status as_cpu_renderer_create(as_cpu_renderer **out)
+{
+    *out = calloc(1, sizeof **out);
+    if (!*out)
+        return as__fail(AS_ERR_NOMEM, "out of memory for a CPU renderer");
+    as__plan_init(&(*out)->plan);
+    return AS_OK;
+}
+
+void as_cpu_renderer_destroy(as_cpu_renderer *r)
+{
+    if (!r)
+        return;
+    as__plan_free(&r->plan);
+    as__pool_destroy(r->pool);
+    free(r->blocks);
+    free(r->unc);
+    free(r->list);
+    free(r->edges);
+    free(r->samples);
+    free(r);
+}
+
+/* ---- Bernstein helpers on n = d + 1 coefficients ---- */
+
+static int sign_change(int n, const double *c)
+{
+    int pos = 0, neg = 0;
+    for (int k = 0; k < n; k++) {
+        pos |= c[k] > 0;
+        neg |= c[k] < 0;
+    }
+    return pos && neg;
+}
+
+static double min_abs(int n, const double *c)
+{
+    double m = fabs(c[0]);
+    for (int k = 1; k < n; k++) {
+        double a = fabs(c[k]);
+        m = a < m ? a : m; /* a comparison: fmin is a call here */
+    }
+    return m;
+}
+
+/* Binomial coefficients C(d, k), d <= AS_MAX_DEGREE (exact in double). */
+static double binom[NMAX][NMAX];
+
+static void binom_init(void)
+{
+    if (binom[0][0] == 1)
+        return;
+    for (int d = 0; d < NMAX; d++) {
+        binom[d][0] = binom[d][d] = 1;
+        for (int k = 1; k < d; k++)
+            binom[d][k] = binom[d - 1][k - 1] + binom[d - 1][k];
+    }
+}
+
+/* B_k^d(t) = C(d, k) t^k (1-t)^(d-k), k = 0..d, from the powers: O(d)
+ * (as_bern_basis's recurrence is O(d^2)). */
+static void basis(int d, double t, double *b)
+{
+    double s = 1 - t, sp[NMAX];
+    sp[0] = 1;
+    for (int k = 1; k <= d; k++)
+        sp[k] = sp[k - 1] * s;
+    double tp = 1;
+    for (int k = 0; k <= d; k++, tp *= t)
+        b[k] = binom[d][k] * tp * sp[d - k];
+}
+
+/* The basis and its derivative: B_k^d'(t) = d (B_{k-1}^{d-1} - B_k^{d-1}). */
+static void basis_d(int d, double t, double *b, double *db)
+{
+    double bl[NMAX];
+    basis(d, t, b);
+    basis(d - 1, t, bl);
+    for (int i = 0; i <= d; i++)
+        db[i] = d * ((i > 0 ? bl[i - 1] : 0) - (i < d ? bl[i] : 0));
+}
+
+/* sum_k cb_k x^k (1-x)^(d-k), cb_k = c_k C(d, k): Horner's scheme in
+ * x / (1-x) below 1/2, in (1-x) / x above (both ratios at most 1), O(d). */
+static double horner(int d, const double *cb, double x)
+{
+    if (d <= 0)
+        return cb[0];
+    double s = 1 - x, v, p = 1;
+    if (x <= 0.5) {
+        double q = x / s;
+        v = cb[d];
+        for (int k = d - 1; k >= 0; k--) {
+            v = v * q + cb[k];
+            p *= s;
+        }
+    } else {
+        double q = s / x;
+        v = cb[0];
+        for (int k = 1; k <= d; k++) {
+            v = v * q + cb[k];
+            p *= x;
+        }
+    }
+    return v * p;
+}
+
+/* sum_k c_k B_k^d(t), O(d). */
+static double eval(int d, const double *c, double t)
+{
+    if (d <= 0)
+        return c[0];
+    double cb[NMAX];
+    for (int k = 0; k <= d; k++)
+        cb[k] = c[k] * binom[d][k];
+    return horner(d, cb, t);
+}
+
+/* The derivative's coefficients (degree d - 1). */
+static void deriv(int d, const double *c, double *dc)
+{
+    for (int k = 0; k < d; k++)
+        dc[k] = d * (c[k + 1] - c[k]);
+}
+
+/* c restricted to [ta, tb] into out (a copy where that is all of it). */
+static void restrict_to(int d, const double *c, double ta, double tb,
+                        double *out)
+{
+    if (ta == 0 && tb == 1)
+        memcpy(out, c, (size_t)(d + 1) * sizeof *c);
+    else if (ta == 0)
+        as_bern_subdivide(d, c, tb, out, NULL);
+    else
+        as_bern_restrict(d, c, ta, tb, out);
+}
+
+/* ---- the uncertain test (glsl/trace.glsl, with the bound e the same
+ * for every coefficient: the slab's rounding and interpolation error) ---- */
+
+/* How close c comes to zero on [0, hi] where it has no root, in units of
+ * e, by halving until each piece's polygon has one sign (trace.glsl's
+ * exclusion_near); 0 where a piece of width 2^-UNC_DEPTH still changes
+ * sign or the steps run out. */
+static double exclusion_near(int d, const double *c, double e, double hi)
+{
+    double near = HUGE_VAL;
+    int level = 0;
+    unsigned idx = 0;
+    for (int it = 0; it < UNC_STEPS; it++) {
+        double w = hi / (double)(1u << level), p[NMAX];
+        as_bern_restrict(d, c, idx * w, (idx + 1) * w, p);
+        if (sign_change(d + 1, p)) {
+            if (level == UNC_DEPTH)
+                return 0;
+            level++;
+            idx *= 2;
+            continue;
+        }
+        near = fmin(near, min_abs(d + 1, p) / e);
+        while (idx & 1u) {
+            idx >>= 1;
+            level--;
+        }
+        if (level == 0)
+            return near;
+        idx++;
+    }
+    return 0;
+}
+
+/* How far the root s of c may move when its coefficients move by err
+ * (trace.glsl's root_spread); *quad: the quadratic term matters. */
+static double root_spread(int d, const double *c, double s, double err,
+                          int *quad)
+{
+    double h = 1.0 / 64, dc[NMAX];
+    deriv(d, c, dc);
+    double d1 = fabs(eval(d - 1, dc, s));
+    double d2 = fabs(eval(d - 1, dc, fmin(s + h, 1)) -
+                     eval(d - 1, dc, fmax(s - h, 0))) / (2 * h);
+    *quad = d2 * err >= 0.1 * d1 * d1;
+    if (d2 * err < 1e-3 * d1 * d1)
+        return err / d1;
+    return 2 * err / (d1 + sqrt(d1 * d1 + 2 * d2 * err));
+}
+
+/* trace.glsl's part_in_doubt: the part of [ta, tb] before the root (or
+ * all of it for a miss) comes within e of zero and is not proved free of
+ * roots by the exclusion test. */
+static int part_in_doubt(int d, const double *c, double ta, double tb,
+                         double t, double wspan, double e)
+{
+    double hi = t >= 0 ? t - UNC_GAP / wspan : tb, p[NMAX];
+    if (hi <= ta)
+        return 0;
+    restrict_to(d, c, ta, hi, p);
+    if (!(min_abs(d + 1, p) < e))
+        return 0;
+    return exclusion_near(d, p, e, 1.0) < 2;
+}
+
+/* ---- one ray ---- */
+
+/* What every ray of a frame reads. */
+typedef struct frame_in {
+    const as_plan *pl;
+    const as_frustum *fr;
+    as_clip clip;
+    as_style style;
+    as_root_opts ro;
+    int d, n, rl;
+    size_t per_cols;   /* reals of one slot's column table (H)          */
+    const double *h, *hu;
+    uint8_t *rgba;
+    float *depth;
+    unsigned char *unc;     /* per pixel: 0, or 1 + the first slab in doubt */
+    const unsigned char *blocks;
+    int bx;
+    double round_err;
+} frame_in;
+
+/* ---- the root search ---- */
+
+/* The tolerance of a root in the slab's t: far below the float depth
+ * and the uncertain test's gaps of 1e-5 in w. */
+#define ROOT_TOL 1e-10
+/* Steps of lean_root before the reference root finder takes over. */
+#define LEAN_STEPS 24
+/* Half the window in which a neighbour's root is sought (in the ray's
+ * piece of the slab, [0, 1]). */
+#define NEAR_WINDOW 0.01
+/* Newton steps at most on a piece with one root. */
+#define NEWTON_STEPS 64
+/* Pieces a root search keeps for later at most. */
+#define LEAN_STACK 32
+
+/* Converged when the error still to go after x, estimated from the last
+ * two steps as for a geometrically converging sequence, is below tol,
+ * once the steps are small (roots.c's test counts the last step too,
+ * which costs a step more where the iterates converge quadratically). */
+static int converged(double x, double prev, double step, double tol)
+{
+    double d = fabs(x - prev);
+    if (!(prev >= 0) || !(d <= 1e-4))
+        return 0;
+    double ratio = step != 0 ? fmin(d / fabs(step), 0.99) : 0;
+    return d * ratio / (1 - ratio) <= tol;
+}
+
+/* The first zero of the control polygon of c (points at k/d): in (0, 1),
+ * or at a zero coefficient; 0 if the polygon has none. */
+static int polygon_zero(int d, const double *c, double *x)
+{
+    if (c[0] == 0) {
+        *x = 0;
+        return 1;
+    }
+    for (int i = 0; i < d; i++) {
+        if (c[i + 1] == 0) {
+            *x = (double)(i + 1) / d;
+            return 1;
+        }
+        if ((c[i] > 0) != (c[i + 1] > 0)) {
+            *x = (i + c[i] / (c[i] - c[i + 1])) / d;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Whether the polygon of c changes sign or touches zero (roots.c's
+ * has_sign_change). */
+static int polygon_changes(int d, const double *c)
+{
+    for (int i = 0; i < d; i++)
+        if (c[i] == 0 || (c[i] > 0) != (c[i + 1] > 0))
+            return 1;
+    return c[d] == 0;
+}
+
+/* Whether the polygon of c has exactly one sign change and no zero:
+ * then c has exactly one root in (0, 1) (it has at most as many as its
+ * polygon has sign changes, and its end values c_0 and c_d differ in
+ * sign). */
+static int one_root(int d, const double *c)
+{
+    int changes = 0;
+    for (int k = 0; k < d; k++) {
+        if (c[k] == 0)
+            return 0;
+        changes += (c[k] > 0) != (c[k + 1] > 0);
+    }
+    return changes == 1 && c[d] != 0;
+}
+
+/* The one root of c in (0, 1) (one_root), by Newton's iteration from x
+ * kept inside the bracket of a sign change (a step that leaves it
+ * bisects instead), to a step below tol. A step costs two O(d)
+ * evaluations (horner), where a subdivision costs O(d^2). */
+static double newton_root(int d, const double *c, double x, double tol)
+{
+    double cb[NMAX], db[NMAX], lo = 0, hi = 1;
+    for (int k = 0; k <= d; k++)
+        cb[k] = c[k] * binom[d][k];
+    for (int k = 0; k < d; k++)
+        db[k] = d * (c[k + 1] - c[k]) * binom[d - 1][k];
+    for (int it = 0; it < NEWTON_STEPS; it++) {
+        double f = horner(d, cb, x), fp = horner(d - 1, db, x);
+        if (f == 0)
+            return x;
+        if ((f > 0) == (c[0] > 0))
+            lo = x;
+        else
+            hi = x;
+        double xn = x - f / fp;
+        if (!(xn > lo && xn < hi))
+            xn = 0.5 * (lo + hi);
+        if (fabs(xn - x) <= tol || hi - lo <= tol)
+            return xn;
+        x = xn;
+    }
+    return x;
+}
+
+/* What a search proved on its way: |c| >= floor on [0, upto], up to the
+ * rounding of its subdivisions (the pieces it found of one sign cover
+ * that part, and a polygon of one sign bounds its polynomial). */
+typedef struct lean_cover {
+    double floor, upto;
+} lean_cover;
+
+/* The first root of c on [0, 1] by Bezier subdivision at the control
+ * polygon's first zero, the right pieces kept for later (no sign change
+ * is passed over): roots.c's root_bezier without its multiple-root
+ * acceleration, on arrays of d + 1. 1 and the root, 0 for none, -1 where
+ * it has not converged in LEAN_STEPS steps (a multiple or clustered root:
+ * the caller asks as_root_first, which has that acceleration). */
+static int lean_root(int d, const double *c, double *root, lean_cover *cv)
+{
+    double cc[NMAX], l[NMAX], stack[LEAN_STACK][2];
+    double a = 0, b = 1, prev = NAN, step = NAN;
+    int sp = 0;
+    memcpy(cc, c, (size_t)(d + 1) * sizeof *cc);
+    cv->floor = HUGE_VAL;
+    cv->upto = 0;
+    for (int it = 0; it < LEAN_STEPS; it++) {
+        double xl;
+        if (!polygon_zero(d, cc, &xl)) {
+            cv->floor = fmin(cv->floor, min_abs(d + 1, cc));
+            cv->upto = b;
+            if (sp == 0)
+                return 0;
+            sp--;
+            a = stack[sp][0];
+            b = stack[sp][1];
+            as_bern_restrict(d, c, a, b, cc);
+            prev = NAN;
+            continue;
+        }
+        double x = a + xl * (b - a);
+        if (xl <= 0 || xl >= 1 || converged(x, prev, step, ROOT_TOL) ||
+            b - a <= ROOT_TOL) {
+            *root = x;
+            return 1;
+        }
+        step = x - prev;
+        prev = x;
+        /* de Casteljau at xl: l gets the left piece, and cc, in place,
+         * ends as the right one (its last point at each level) */
+        double s = 1 - xl;
+        for (int r = 0; r <= d; r++) {
+            l[r] = cc[0];
+            for (int i = 0; i < d - r; i++)
+                cc[i] = s * cc[i] + xl * cc[i + 1];
+        }
+        if (polygon_changes(d, l)) {
+            if (sp == LEAN_STACK)
+                return -1;
+            stack[sp][0] = x;
+            stack[sp][1] = b;
+            sp++;
+            b = x;
+            memcpy(cc, l, (size_t)(d + 1) * sizeof *cc);
+        } else {
+            cv->floor = fmin(cv->floor, min_abs(d + 1, l));
+            cv->upto = a = x;
+        }
+    }
+    return -1;
+}
+
+/* The first root of c on [0, 1] next to x0, the root of the ray beside
+ * it (the pixel to the left, in the same slab): [0, x0 - w] must hold no
+ * sign change of the polygon and [x0 - w, x0 + w] exactly one root
+ * (one_root), which Newton's iteration then finds from x0. 1 and the
+ * root, or 0 where the neighbour's root does not carry over (the caller
+ * searches as usual). Two subdivisions and a few O(d) steps, where the
+ * search from scratch takes about five subdivisions. */
+static int near_root(int d, const double *c, double x0, double *root,
+                     lean_cover *cv)
+{
+    double q = fmax(x0 - NEAR_WINDOW, 0), r = fmin(x0 + NEAR_WINDOW, 1);
+    double l[NMAX], m[NMAX], rest[NMAX];
+    memcpy(rest, c, (size_t)(d + 1) * sizeof *c);
+    if (q > 0) {
+        as_bern_subdivide(d, c, q, l, rest);
+        if (polygon_changes(d, l))
+            return 0;
+        cv->floor = min_abs(d + 1, l);
+        cv->upto = q;
+    }
+    if (r < 1)
+        as_bern_subdivide(d, rest, (r - q) / (1 - q), m, NULL);
+    else
+        memcpy(m, rest, (size_t)(d + 1) * sizeof *m);
+    if (!one_root(d, m))
+        return 0;
+    *root = q + newton_root(d, m, (x0 - q) / (r - q), ROOT_TOL / (r - q)) *
+                    (r - q);
+    return 1;
+}
+
+/* The first root of cr on [0, 1] into *t: lean_root, checked by its
+ * residual as as_root_first checks its own, else as_root_first. */
+static as_root_result find_root(const frame_in *F, const double *cr,
+                                double x0, double *t, lean_cover *cv)
+{
+    int d = F->d;
+    cv->floor = HUGE_VAL;
+    cv->upto = 0;
+    if (F->ro.method == AS_ROOT_BEZIER) {
+        int r = x0 > 0 && x0 < 1 ? near_root(d, cr, x0, t, cv) : 0;
+        if (r == 0)
+            r = lean_root(d, cr, t, cv);
+        if (r == 0)
+            return AS_ROOT_NONE;
+        double scale = 0;
+        for (int k = 0; k <= d; k++)
+            scale = fmax(scale, fabs(cr[k]));
+        if (r > 0 && fabs(eval(d, cr, *t)) <=
+                         scale * (8.0 * d * (ROOT_TOL + 1e-15) +
+                                  64.0 * d * 2.220446049250313e-16))
+            return AS_ROOT_FOUND;
+    }
+    cv->floor = cv->upto = 0; /* nothing proved */
+    return as_root_first(d, cr, &F->ro, t, NULL);
+}
+
+/* One slab's search (slab_root) as ray_uncertain needs it: c restricted
+ * to the ray's part [ta, tb] of the slab (cr, with its largest |c_k|)
+ * and, on a hit, cr left of the root (cl); near and lost as in
+ * trace.glsl's tile_root_near; what the root search proved (cover). */
+typedef struct search {
+    double cr[NMAX], cl[NMAX], crmax, near;
+    int lost;
+    lean_cover cover;
+} search;
+
+/* The rounding of the pieces lean_root subdivides, relative to their
+ * polynomial's largest coefficient: LEAN_STEPS subdivisions and one
+ * restriction, d + 1 roundings of convex combinations each, doubled. */
+#define LEAN_ROUND(d) (4.0 * (LEAN_STEPS + 2) * ((d) + 1) * DBL_EPSILON)
+
+/* trace.glsl's ray_uncertain: whether the answer t (slab t, -1 for a
+ * miss) of c on [ta, tb] may be wrong within the bound e. Its last test,
+ * that no root hides before the answer, is passed at once where the root
+ * search's own pieces proved |c| above twice the typical rounding there. */
+static int ray_uncertain(int d, const double *c, const search *S, double ta,
+                         double tb, double t, double wspan, double e)
+{
+    if (S->lost)
+        return 1;
+    if (S->near < e && part_in_doubt(d, c, ta, tb, t, wspan, e))
+        return 1;
+    if (!sign_change(d + 1, c))
+        return 0;
+    double hi = 1, wper = (tb - ta) * wspan;
+    if (t >= 0) {
+        double s = (t - ta) / (tb - ta);
+        int quad;
+        double sp = root_spread(d, S->cr, s, UNC_SPREAD_SHARE * e, &quad);
+        if (quad && sp * wper > UNC_SPREAD)
+            return 1;
+        double g = UNC_GAP / wper;
+        if (eval(d, S->cr, fmax(s - g, 0)) * eval(d, S->cr, fmin(s + g, 1)) >
+            0)
+            return 1;
+        if (!sign_change(d, S->cl))
+            return 0;
+        hi = s - fmin(fmax(4 * sp, UNC_DW / wper), UNC_GAP / wper);
+        if (hi <= 0)
+            return 0;
+    }
+    double typ = UNC_TYPICAL * e;
+    if (S->cover.upto >= hi &&
+        S->cover.floor - LEAN_ROUND(d) * S->crmax > 2 * typ)
+        return 0;
+    return exclusion_near(d, S->cr, typ, hi) < 2;
+}
+
+/* A ray through slab `slot` at pixel column col of its tile, at v:
+ * c (in the slab's t) and the v basis; with ray_derivs cv = dc/dv and
+ * cu = dc/du too. */
+typedef struct ray {
+    double c[NMAX], cv[NMAX], cu[NMAX], bv[NMAX];
+} ray;
+
+static const double *column(const frame_in *F, const double *table,
+                            int slot, int col)
+{
+    return table + slot * F->per_cols + (size_t)col * F->n * F->rl;
+}
+
+/* c_k = sum_j B_j(v) H[col][j][k]: what every ray needs. */
+static void ray_poly(const frame_in *F, int slot, int col, double v, ray *r)
+{
+    int n = F->n, rl = F->rl;
+    const double *H = column(F, F->h, slot, col);
+    basis(F->d, v, r->bv);
+    for (int k = 0; k < n; k++)
+        r->c[k] = r->bv[0] * H[k];
+    for (int j = 1; j < n; j++) {
+        const double *row = H + (size_t)j * rl;
+        for (int k = 0; k < n; k++)
+            r->c[k] += r->bv[j] * row[k];
+    }
+}
+
+/* cv and cu of ray_poly's ray, for its normal; du moves the ray right of
+ * its column's centre by du (tile units), to first order (as
+ * aa.comp.glsl's samples): c gains du cu. */
+static void ray_derivs(const frame_in *F, int slot, int col, double v,
+                       double du, ray *r)
+{
+    int n = F->n, rl = F->rl;
+    const double *H = column(F, F->h, slot, col);
+    const double *HU = column(F, F->hu, slot, col);
+    double b[NMAX], dbv[NMAX];
+    basis_d(F->d, v, b, dbv);
+    for (int k = 0; k < n; k++)
+        r->cv[k] = r->cu[k] = 0;
+    for (int j = 0; j < n; j++) {
+        const double *row = H + (size_t)j * rl, *urow = HU + (size_t)j * rl;
+        for (int k = 0; k < n; k++) {
+            r->cv[k] += dbv[j] * row[k];
+            r->cu[k] += r->bv[j] * urow[k];
+        }
+    }
+    for (int k = 0; du != 0 && k < n; k++)
+        r->c[k] += du * r->cu[k];
+}
+
+/* The unit normal at slab t of the ray through (px, py) from dg = (dg/du,
+ * dg/dv, dg/dt): grad f = J^-T dg, J the slab map's Jacobian
+ * (trace.glsl's tile_jacobian and surface_normal); a zero gradient faces
+ * the viewer. */
+static void surface_normal(const frame_in *F, const float *sl, double px,
+                           double py, double t, const double n[3],
+                           const double f[3], const double dg[3],
+                           double out[3])
+{
+    const as_frustum *fr = F->fr;
+    double mx = AS_MAX(fr->width - 1, 1), my = AS_MAX(fr->height - 1, 1);
+    double u = px / mx, v = py / my, span = sl[5] - sl[4];
+    double w = sl[4] + t * span, J[3][3];
+    double su = (sl[1] - sl[0]) / mx, sv = (sl[3] - sl[2]) / my;
+    for (int i = 0; i < 3; i++) {
+        double dn_du = (1 - v) * (fr->near[1][i] - fr->near[0][i]) +
+                       v * (fr->near[3][i] - fr->near[2][i]);
+        double df_du = (1 - v) * (fr->far[1][i] - fr->far[0][i]) +
+                       v * (fr->far[3][i] - fr->far[2][i]);
+        double dn_dv = (1 - u) * (fr->near[2][i] - fr->near[0][i]) +
+                       u * (fr->near[3][i] - fr->near[1][i]);
+        double df_dv = (1 - u) * (fr->far[2][i] - fr->far[0][i]) +
+                       u * (fr->far[3][i] - fr->far[1][i]);
+        J[0][i] = su * (dn_du + w * (df_du - dn_du));
+        J[1][i] = sv * (dn_dv + w * (df_dv - dn_dv));
+        J[2][i] = span * (f[i] - n[i]);
+    }
+    /* J^T g = dg: g = (dg0 (b x c) + dg1 (c x a) + dg2 (a x b)) / det */
+    double bc[3], ca[3], ab[3];
+    as__cross(J[1], J[2], bc);
+    as__cross(J[2], J[0], ca);
+    as__cross(J[0], J[1], ab);
+    double det = as__dot(J[0], bc);
+    for (int i = 0; i < 3; i++)
+        out[i] = (dg[0] * bc[i] + dg[1] * ca[i] + dg[2] * ab[i]) / det;
+    if (!(as__normalize(out) > 0))
+        for (int i = 0; i < 3; i++)
+            out[i] = -fr->forward[i];
+}
+
+/* The colour of a hit at slab t of ray r (through (px, py)) into rgb;
+ * 0 if its normal is not finite. */
+static int shade_hit(const frame_in *F, const float *sl, double px,
+                     double py, double t, const ray *r, const double n[3],
+                     const double f[3], float rgb[3])
+{
+    double bt[NMAX], dbt[NMAX], dg[3] = {0, 0, 0}, nrm[3], view[3];
+    basis_d(F->d, t, bt, dbt);
+    for (int k = 0; k < F->n; k++) {
+        dg[0] += r->cu[k] * bt[k];
+        dg[1] += r->cv[k] * bt[k];
+        dg[2] += r->c[k] * dbt[k];
+    }
+    surface_normal(F, sl, px, py, t, n, f, dg, nrm);
+    if (!isfinite(nrm[0]) || !isfinite(nrm[1]) || !isfinite(nrm[2]))
+        return 0;
+    for (int i = 0; i < 3; i++)
+        view[i] = n[i] - f[i];
+    as__normalize(view);
+    as__shade(&F->style, F->fr, nrm, view, rgb);
+    return 1;
+}
+
+static void put_rgba(uint8_t *px, const float rgba[4])
+{
+    for (int i = 0; i < 4; i++)
+        px[i] = (uint8_t)lrintf(255 * fminf(1, fmaxf(0, rgba[i])));
+}
+
+/* The first root of c on [ta, tb] (slab t), or -1, and the search's
+ * record S for ray_uncertain; hint: the root of the ray beside it in the
+ * same slab (slab t), or -1. */
+static double slab_root(const frame_in *F, const double *c, double ta,
+                        double tb, double hint, search *S)
+{
+    int d = F->d;
+    double t;
+    S->lost = 0;
+    if (!sign_change(d + 1, c)) {
+        S->near = min_abs(d + 1, c);
+        return -1;
+    }
+    restrict_to(d, c, ta, tb, S->cr);
+    S->crmax = 0;
+    for (int k = 0; k <= d; k++)
+        S->crmax = fmax(S->crmax, fabs(S->cr[k]));
+    as_root_result res =
+        find_root(F, S->cr, hint < 0 ? -1 : (hint - ta) / (tb - ta), &t,
+                  &S->cover);
+    S->lost = res == AS_ROOT_UNCERTAIN;
+    if (res == AS_ROOT_NONE || !(t >= 0 && t <= 1)) {
+        S->near = min_abs(d + 1, S->cr);
+        return -1;
+    }
+    as_bern_subdivide(d, S->cr, t, S->cl, NULL);
+    S->near = min_abs(d, S->cl);
+    return ta + t * (tb - ta);
+}
+
+/* The part [ta, tb] of slab sl (in its t) that the clip interval [a, b]
+ * covers; 0 if none. */
+static int slab_interval(const float *sl, double a, double b, double *ta,
+                         double *tb)
+{
+    double span = sl[5] - sl[4];
+    *ta = fmax(0, (a - sl[4]) / span);
+    *tb = fmin(1, (b - sl[4]) / span);
+    return *tb > *ta;
+}
+
+/* The hit of the last pixel traced in a row: its slot (-1: none) and t
+ * in that slab, where the next pixel's search starts. */
+typedef struct hint {
+    int slot;
+    double t;
+} hint;
+
+/* Trace pixel (p, q) as the ray pass does: colour, depth and its doubt;
+ * h: the hit of the pixel left of it, replaced by this one's. */
+static void trace_pixel(const frame_in *F, int p, int q, hint *h)
+{
+    const as_plan *pl = F->pl;
+    size_t idx = (size_t)q * F->fr->width + p;
+    float rgb[4] = {F->style.background[0], F->style.background[1],
+                    F->style.background[2], F->style.background[3]};
+    float depth = AS_DEPTH_MISS;
+    int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
+    int unc = 0, hit = -1;
+    double n[3], f[3], a, b, thit = 0;
+    as_frustum_ray(F->fr, p, q, n, f);
+    if (first >= 0 && as_clip_interval(&F->clip, n, f, &a, &b)) {
+        for (int k = 0; k < pl->slabs; k++) {
+            const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
+            double ta, tb, e = F->round_err + sl[8];
+            search S;
+            if (!slab_interval(sl, a, b, &ta, &tb))
+                continue;
+            ray r;
+            int col = p - (int)sl[6];
+            double v = (q - sl[2]) / (sl[3] - sl[2]);
+            ray_poly(F, first + k, col, v, &r);
+            if (!sign_change(F->n, r.c) && !(min_abs(F->n, r.c) < e))
+                continue; /* a certain miss in this slab */
+            double t = slab_root(F, r.c, ta, tb,
+                                 h->slot == first + k ? h->t : -1, &S);
+            if (!unc &&
+                ray_uncertain(F->d, r.c, &S, ta, tb, t, sl[5] - sl[4], e))
+                unc = 1 + k;
+            if (t < 0)
+                continue;
+            ray_derivs(F, first + k, col, v, 0, &r);
+            hit = first + k;
+            thit = t;
+            depth = (float)(sl[4] + t * (sl[5] - sl[4]));
+            if (shade_hit(F, sl, p, q, t, &r, n, f, rgb) && isfinite(depth))
+                rgb[3] = 1;
+            else {
+                rgb[0] = rgb[2] = rgb[3] = 1, rgb[1] = 0; /* flagged */
+                depth = AS_DEPTH_NONFINITE;
+            }
+            break;
+        }
+    }
+    put_rgba(F->rgba + 4 * idx, rgb);
+    F->depth[idx] = depth;
+    F->unc[idx] = (unsigned char)unc;
+    h->slot = hit;
+    h->t = thit;
+}
+
+static void trace_rows(void *arg, int worker, size_t begin, size_t end)
+{
+    const frame_in *F = arg;
+    int W = F->fr->width;
+    (void)worker;
+    for (size_t q = begin; q < end; q++) {
+        hint h = {-1, 0};
+        for (int p = 0; p < W; p++) {
+            if (F->blocks[(q / BLOCK) * F->bx + p / BLOCK]) {
+                trace_pixel(F, p, (int)q, &h);
+                continue;
+            }
+            h.slot = -1;
+            size_t idx = q * W + p;
+            float bg[4] = {F->style.background[0], F->style.background[1],
+                           F->style.background[2], F->style.background[3]};
+            put_rgba(F->rgba + 4 * idx, bg);
+            F->depth[idx] = AS_DEPTH_MISS;
+            F->unc[idx] = 0;
+        }
+    }
+}
+
+/* ---- silhouette antialiasing (glsl/edges.comp.glsl, aa.comp.glsl,
+ * blend.comp.glsl) ---- */
+
+static int is_edge(const frame_in *F, int p, int q)
+{
+    int W = F->fr->width, H = F->fr->height;
+    size_t idx = (size_t)q * W + p;
+    static const int o[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    float d = F->depth[idx];
+    for (int i = 0; i < 4; i++) {
+        int x = AS_MIN(AS_MAX(p + o[i][0], 0), W - 1);
+        int y = AS_MIN(AS_MAX(q + o[i][1], 0), H - 1);
+        size_t j = (size_t)y * W + x;
+        float e = F->depth[j];
+        int jump = (d >= 0) != (e >= 0) || (d >= 0 && fabsf(d - e) > AA_JUMP);
+        int differ = 0;
+        for (int c = 0; c < 3; c++)
+            differ |= abs(F->rgba[4 * idx + c] - F->rgba[4 * j + c]) >
+                      AA_CONTRAST * 255 + 1e-3;
+        if (jump && differ)
+            return 1;
+    }
+    return 0;
+}
+
+/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q): RGBA, alpha 1 on a hit. */
+static void trace_sample(const frame_in *F, int p, int q, int k,
+                         float out[4])
+{
+    const as_plan *pl = F->pl;
+    int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
+    double ox = (k & 1) * 0.5 - 0.25, oy = (k >> 1) * 0.5 - 0.25;
+    double px = p + ox, py = q + oy, n[3], f[3], a, b;
+    float rgb[3];
+    for (int i = 0; i < 3; i++)
+        out[i] = F->style.background[i];
+    out[3] = 0;
+    as_frustum_ray(F->fr, px, py, n, f);
+    if (!as_clip_interval(&F->clip, n, f, &a, &b))
+        return;
+    for (int s = 0; s < pl->slabs; s++) {
+        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + s);
+        double ta, tb, cr[NMAX], t;
+        if (!slab_interval(sl, a, b, &ta, &tb))
+            continue;
+        ray r;
+        int col = p - (int)sl[6];
+        double v = (py - sl[2]) / (sl[3] - sl[2]);
+        ray_poly(F, first + s, col, v, &r);
+        ray_derivs(F, first + s, col, v, ox / (sl[1] - sl[0]), &r);
+        if (!sign_change(F->n, r.c))
+            continue;
+        restrict_to(F->d, r.c, ta, tb, cr);
+        lean_cover cover;
+        if (find_root(F, cr, -1, &t, &cover) == AS_ROOT_NONE ||
+            !(t >= 0 && t <= 1))
+            continue;
+        t = ta + t * (tb - ta);
+        if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
+            memcpy(out, rgb, sizeof rgb);
+        else
+            out[0] = out[2] = 1, out[1] = 0;
+        out[3] = 1;
+        return;
+    }
+}
+
+typedef struct aa_job {
+    const frame_in *F;
+    const uint32_t *edges;
+    float *samples;
+} aa_job;
+
+static void aa_body(void *arg, int worker, size_t begin, size_t end)
+{
+    const aa_job *j = arg;
+    (void)worker;
+    for (size_t i = begin; i < end; i++) {
+        uint32_t e = j->edges[i / 4];
+        trace_sample(j->F, (int)(e & 0xffffu), (int)(e >> 16), (int)(i & 3),
+                     j->samples + 4 * i);
+    }
+}
+
+static as_status antialias(as_cpu_renderer *r, const frame_in *F,
+                           as_render_stats *stats)
+{
+    const as_plan *pl = F->pl;
+    int W = F->fr->width, H = F->fr->height;
+    size_t ne = 0;
+    if (!as__grow((void **)&r->edges, &r->edges_cap,
+                  (size_t)W * H * sizeof *r->edges))
+        return as__fail(AS_ERR_NOMEM, "out of memory for the silhouette");
+    for (int q = 0; q < H; q++)
+        for (int p = 0; p < W; p++)
+            if (pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw] >=
+                    0 &&
+                is_edge(F, p, q))
+                r->edges[ne++] = (uint32_t)p | (uint32_t)q << 16;
+    stats->aa_pixels = (int)ne;
+    if (ne == 0)
+        return AS_OK;
+    if (!as__grow((void **)&r->samples, &r->samples_cap,
+                  ne * 16 * sizeof *r->samples))
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples",
+                        4 * ne);
+    aa_job j = {F, r->edges, r->samples};
+    as__pool_run(r->pool, &(as__pool_loop){.n = 4 * ne, .chunk = 64,
+                                           .body = aa_body, .arg = &j});
+    for (size_t i = 0; i < ne; i++) {
+        float acc[4] = {0, 0, 0, 0};
+        for (int k = 0; k < 4; k++) {
+            const float *s = r->samples + 16 * i + 4 * k;
+            for (int c = 0; c < 4; c++)
+                acc[c] += 0.25f * (s[3] > 0.5f ? s[c] : F->style.background[c]);
+        }
+        uint32_t e = r->edges[i];
+        put_rgba(F->rgba + 4 * ((size_t)(e >> 16) * W + (e & 0xffffu)), acc);
+    }
+    return AS_OK;
+}
+
+/* ---- the frame ---- */
+
+/* The pixels in doubt, traced again from f and written over the frame. */
+static as_status retrace(as_cpu_renderer *r, const frame_in *F,
+                         const as_equation *eq, as_render_stats *stats)
+{
+    int W = F->fr->width, H = F->fr->height;
+    size_t count = 0, balled = 0;
+    for (size_t i = 0; i < (size_t)W * H; i++)
+        count += F->unc[i] != 0;
+    stats->uncertain_pixels = (int)count;
+    if (count == 0)
+        return AS_OK;
+    if (!as__grow((void **)&r->list, &r->list_cap,
+                  count * 5 * sizeof *r->list))
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu pixels", count);
+    uint32_t *list = r->list, *patches = list + count;
+    size_t m = 0;
+    for (int q = 0; q < H; q++)
+        for (int p = 0; p < W; p++) {
+            unsigned k = F->unc[(size_t)q * W + p];
+            if (k--)
+                list[m++] = (uint32_t)p | (k & 3u) << 14 |
+                            (uint32_t)q << 16 | (k >> 2) << 30;
+        }
+    double t0 = now_ms();
+    as_status st = as__retrace_pixels(F->pl, eq, F->fr, &F->clip, &F->style,
+                                      r->pool, count, list, patches, &balled);
+    stats->t_retrace_ms = now_ms() - t0;
+    stats->ball_pixels = (int)balled;
+    if (st != AS_OK)
+        return st;
+    stats->retraced_pixels = (int)count;
+    for (size_t i = 0; i < count; i++) {
+        const uint32_t *pt = patches + 4 * i;
+        size_t idx = (size_t)(pt[0] >> 16) * W + (pt[0] & 0xffffu);
+        memcpy(&F->depth[idx], &pt[1], sizeof(float));
+        for (int c = 0; c < 4; c++)
+            F->rgba[4 * idx + c] = (uint8_t)(pt[2] >> (8 * c));
+    }
+    return AS_OK;
+}
+
+static as_status check_opts(const as_render_opts *o)
+{
+    if (o->singularities != AS_SING_OFF)
+        return as__fail(AS_ERR_ARG, "singularity detection needs a GL back "
+                        "end (the CPU ray caster has none)");
+    if (o->threads < 0)
+        return as__fail(AS_ERR_ARG, "threads %d: not 0 (one per CPU) or "
+                        "a count", o->threads);
+    if ((unsigned)o->method > AS_ROOT_KNOT)
+        return as__fail(AS_ERR_ARG, "root finder %d: not bezier or knot",
+                        (int)o->method);
+    return AS_OK;
+}
+
+static void ensure_pool(as_cpu_renderer *r, int asked)
+{
+    int n = as__threads_resolve(asked);
+    if (r->pool_threads == n)
+        return;
+    as__pool_destroy(r->pool);
+    r->pool = as__pool_create(n);
+    r->pool_threads = n;
+}
+
+/* The plan's frame drawn into rgba and depth. */
+static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
+                              const as_frustum *fr, const as_render_opts *o,
+                              uint8_t *rgba, float *depth,
+                              as_render_stats *stats)
+{
+    as_plan *pl = &r->plan;
+    int W = fr->width, H = fr->height, bx = (W + BLOCK - 1) / BLOCK;
+    int by = (H + BLOCK - 1) / BLOCK;
+    if (!as__grow((void **)&r->blocks, &r->blocks_cap, (size_t)bx * by) ||
+        !as__grow((void **)&r->unc, &r->unc_cap, (size_t)W * H))
+        return as__fail(AS_ERR_NOMEM, "out of memory for a %dx%d frame", W,
+                        H);
+    as__plan_blocks(pl, pl->oct_built && pl->oct.valid ? &pl->oct : NULL,
+                    BLOCK, bx, by, r->blocks);
+    frame_in F = {.pl = pl, .fr = fr, .d = pl->deg, .n = pl->deg + 1,
+                  .rl = as__plan_row_len(pl->deg), .rgba = rgba,
+                  .depth = depth, .unc = r->unc, .blocks = r->blocks,
+                  .bx = bx};
+    binom_init();
+    as_clip_resolve(&scene->clip, &F.clip);
+    as_style_resolve(&scene->style, &F.style);
+    F.ro.method = o->method;
+    F.ro.tol = ROOT_TOL;
+    F.per_cols = (size_t)pl->tw * F.n * F.rl;
+    F.h = pl->h;
+    F.hu = (const double *)((const char *)pl->h + pl->h_bytes);
+    F.round_err = 8.0 * F.n * 2.220446049250313e-16;
+    double t0 = now_ms();
+    as__pool_run(r->pool, &(as__pool_loop){.n = (size_t)H, .chunk = ROW_CHUNK,
+                                           .body = trace_rows, .arg = &F});
+    as_status st = retrace(r, &F, scene->eq, stats);
+    if (st == AS_OK && !o->no_antialias)
+        st = antialias(r, &F, stats);
+    stats->t_gpu_ms = now_ms() - t0;
+    return st;
+}
+
+/* The octree's levels at most: fewer than the GL renderer's, whose
+ * pixels cost as much for a miss as for a hit (SIMD groups in lock-step);
+ * here a miss beside the surface costs a fraction of a hit, and the
+ * octree's set-up is not hidden behind a GL context's start. Whole
+ * processes at 512^2 on 2 cores (docs/DESIGN.md, "The CPU ray caster"):
+ * the Barth sextic 0.97x with 5 levels instead of 6, degree 7-12 0.84-0.95x
+ * with 4 instead of 5; Chmutov 16 gained nothing from 4. */
+static int caster_levels(int d)
+{
+    return d <= 6 ? 5 : d <= 12 ? 4 : 0;
+}
+
+as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
+                               int width, int height,
+                               const as_render_opts *opts, uint8_t *rgba,
+                               float *depth, as_render_stats *stats_out)
+{
+    as_render_opts o = opts ? *opts : (as_render_opts){0};
+    as_render_stats stats = {0};
+    as_frustum fr;
+    if (!scene->eq)
+        return as__fail(AS_ERR_ARG, "the scene has no compiled equation");
+    if (width < 1 || height < 1 || width > AS_MAX_IMAGE_SIDE ||
+        height > AS_MAX_IMAGE_SIDE)
+        return as__fail(AS_ERR_ARG, "image size %dx%d: each side must be "
+                        "1..%d", width, height, AS_MAX_IMAGE_SIDE);
+    as_status st = check_opts(&o);
+    if (st != AS_OK || (st = as_frustum_fit(&scene->camera, &scene->clip,
+                                            width, height, &fr)) != AS_OK)
+        return st;
+    float *own = NULL;
+    if (!depth && !(depth = own = malloc((size_t)width * height *
+                                         sizeof *depth)))
+        return as__fail(AS_ERR_NOMEM, "out of memory for a %dx%d frame",
+                        width, height);
+    ensure_pool(r, o.threads);
+    double t0 = now_ms();
+    as_plan_opts po = {.tiles = o.tiles, .slabs = o.slabs,
+                       .precision = AS_PRECISION_DOUBLE,
+                       .coeffs = AS_COEFFS_COLUMNS_CPU, .pool = r->pool,
+                       .draft = o.draft,
+                       .max_levels = caster_levels(as_equation_degree(
+                           scene->eq))};
+    st = as__plan_frame(&r->plan, scene->eq, &fr, &scene->clip, &po);
+    stats.t_setup_ms = now_ms() - t0;
+    if (st == AS_OK) {
+        double setup = stats.t_setup_ms;
+        stats = r->plan.stats; /* the planning part, untimed */
+        stats.t_setup_ms = setup;
+        st = draw_planned(r, scene, &fr, &o, rgba, depth, &stats);
+    }
+    free(own);
+    if (stats_out)
+        *stats_out = stats;
+    return st;
+}

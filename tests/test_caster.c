@@ -1,0 +1,369 @@
+/*
+ * The CPU ray caster (as_cpu_renderer_*, src/cpu_trace.c) against
+ * independent answers: the certified renderer (hit/miss and depth on
+ * scenes of degree 4 to 24, with their own clips and the default sphere:
+ * among them the Barth decic, where float is wrong without its re-trace,
+ * and three where double's first answer is wrong on some pixels and only
+ * the re-trace of its uncertain pixels puts them right: crixxi and
+ * Chmutov 24 in the default sphere, Seepferdchen in its own clip),
+ * the double-precision reference renderer's pictures (the same shading
+ * from another root finder and normal), the GL renderer's golden images,
+ * a supersampled picture for its antialiasing, and itself on other thread
+ * counts (the same picture). Then its contracts: bad options, constants,
+ * the identically zero equation. No GL.
+ */
+#include "util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define REQUIRE 0.9995
+#define TOL 1e-4
+
+typedef struct scene_case {
+    const char *file;
+    int default_clip; /* the default sphere of radius 2, not the file's */
+    int size;
+} scene_case;
+
+static const scene_case cases[] = {
+    {"barth6.surf", 0, 128},      {"barth10.surf", 0, 128},
+    {"chmutov8.surf", 0, 128},    {"chmutov12.surf", 0, 96},
+    {"kummer.surf", 0, 128},      {"crixxi.surf", 1, 128},
+    {"daisy.surf", 1, 128},       {"seepferdchen.surf", 1, 96},
+    {"sarti12.surf", 0, 96},      {"chmutov16.surf", 0, 64},
+    {"crixxi.surf", 1, 96},       {"seepferdchen.surf", 0, 96},
+    {"chmutov24.surf", 1, 64}};
+#define NCASES ((int)(sizeof cases / sizeof cases[0]))
+
+static void load_case(const scene_case *c, as_scene *s)
+{
+    tu_load_surface(s, c->file);
+    if (c->default_clip) {
+        memset(&s->clip, 0, sizeof s->clip);
+        s->clip.kind = AS_CLIP_SPHERE;
+        s->clip.radius = 2;
+    }
+}
+
+/* A frame of the caster: colours and depth, fails the test on error. */
+static void draw(as_cpu_renderer *r, const as_scene *s, int w, int h,
+                 const as_render_opts *o, uint8_t *rgba, float *depth,
+                 as_render_stats *st)
+{
+    TU_OK(as_cpu_renderer_draw(r, s, w, h, o, rgba, depth, st));
+}
+
+/* Every case against the certified renderer: hit/miss and |dw| <= 1e-4
+ * on 99.95% of the pixels it is sure of, no hit behind its hit and no
+ * certified hit lost. */
+static void test_certified(void **state)
+{
+    (void)state;
+    as_cpu_renderer *r;
+    TU_OK(as_cpu_renderer_create(&r));
+    int short_of = 0;
+    for (int k = 0; k < NCASES; k++) {
+        const scene_case *c = &cases[k];
+        size_t np = (size_t)c->size * c->size;
+        float *depth = malloc(np * sizeof *depth);
+        uint8_t *rgba = malloc(4 * np), *status = malloc(np);
+        double *w = malloc(np * sizeof *w);
+        assert_true(depth && rgba && status && w);
+        as_scene s;
+        load_case(c, &s);
+        as_render_stats st;
+        as_render_opts o = {.no_antialias = 1};
+        draw(r, &s, c->size, c->size, &o, rgba, depth, &st);
+        TU_OK(as_exact_render(&s, c->size, c->size, NULL, w, NULL, NULL,
+                              status, NULL));
+        as_agreement a;
+        as_exact_compare((int)np, status, w, depth, TOL, &a);
+        int lost = 0;
+        for (size_t i = 0; i < np; i++)
+            lost += status[i] == AS_EXACT_HIT && depth[i] < 0;
+        int ok = a.hitmiss >= REQUIRE && a.depth >= REQUIRE && !a.behind &&
+                 !lost && a.common_hits > 0;
+        printf("    %-18s %-7s %d ambiguous; hit/miss %.3f%%, |dw| <= 1e-4 "
+               "on %.3f%% of %d hits, %d behind, %d lost, %d traced again"
+               "%s\n", c->file, c->default_clip ? "default" : "own",
+               a.ambiguous, 100 * a.hitmiss, 100 * a.depth, a.common_hits,
+               a.behind, lost, st.retraced_pixels, ok ? "" : "  << short");
+        short_of += !ok;
+        assert_int_equal(st.precision, AS_PRECISION_DOUBLE);
+        assert_int_equal(st.retraced_pixels, st.uncertain_pixels);
+        as_scene_free(&s);
+        free(depth);
+        free(rgba);
+        free(status);
+        free(w);
+    }
+    as_cpu_renderer_destroy(r);
+    if (short_of)
+        fail_msg("%d scenes short of %.2f%% or behind", short_of,
+                 100 * REQUIRE);
+}
+
+/* Pixels whose colour differs by more than tol in some channel. */
+static int pixels_differing(size_t np, const uint8_t *a, const uint8_t *b,
+                            int tol)
+{
+    int n = 0;
+    for (size_t i = 0; i < np; i++) {
+        int bad = 0;
+        for (int ch = 0; ch < 4; ch++)
+            bad |= abs(a[4 * i + ch] - b[4 * i + ch]) > tol;
+        n += bad;
+    }
+    return n;
+}
+
+/* Without antialiasing the caster's picture is the reference renderer's
+ * (its own root finder along each ray from f, the normal from f's
+ * gradient): within 8 levels on all but 0.1% of the pixels. With
+ * antialiasing only silhouette pixels change. */
+static void test_matches_reference(void **state)
+{
+    (void)state;
+    static const char *const files[] = {"barth6.surf", "kummer.surf",
+                                        "chmutov8.surf", "clebsch.surf"};
+    enum { W = 97, H = 61 }; /* odd, not square, not whole tiles */
+    as_cpu_renderer *r;
+    TU_OK(as_cpu_renderer_create(&r));
+    for (int k = 0; k < 4; k++) {
+        as_scene s;
+        tu_load_surface(&s, files[k]);
+        static uint8_t fast[4 * W * H], aa[4 * W * H], ref[4 * W * H];
+        static float depth[W * H], rdepth[W * H], normal[3 * W * H];
+        as_render_stats st;
+        draw(r, &s, W, H, &(as_render_opts){.no_antialias = 1}, fast, depth,
+             &st);
+        assert_int_equal(st.aa_pixels, 0);
+        TU_OK(as_reference_render(&s, W, H, NULL, rdepth, normal, NULL));
+        as_frustum fr;
+        TU_OK(as_frustum_fit(&s.camera, &s.clip, W, H, &fr));
+        as_shade_reference(&s, &fr, rdepth, normal, ref);
+        int off = pixels_differing(W * H, fast, ref, 8);
+        printf("    %-14s %d of %d pixels differ from the reference\n",
+               files[k], off, W * H);
+        assert_true(off <= W * H / 1000);
+        draw(r, &s, W, H, NULL, aa, depth, &st);
+        assert_true(st.aa_pixels > 0);
+        int changed = pixels_differing(W * H, fast, aa, 0);
+        assert_true(changed > 0 && changed <= st.aa_pixels);
+        as_scene_free(&s);
+    }
+    as_cpu_renderer_destroy(r);
+}
+
+/* The GL renderer's golden images (tests/golden/, test_gl's gallery at
+ * 160x160 with default options) drawn by the caster: within test_gl's
+ * tolerance of 8 levels on all but 0.3% of the pixels (the silhouettes'
+ * samples differ by their rounding, float against double); a failure
+ * writes the caster's picture and a diff image to build/test-out. */
+static void test_golden_images(void **state)
+{
+    (void)state;
+    static const char *const files[] = {
+        "sphere", "torus", "clebsch", "kummer", "barth6", "chmutov8",
+        "barth10", "chmutov12", "chmutov16", "chmutov20", "cayley",
+        "togliatti", "tanglecube", "sarti12"};
+    enum { SIZE = 160, TOL_LEVELS = 8 };
+    as_cpu_renderer *r;
+    TU_OK(as_cpu_renderer_create(&r));
+    static uint8_t rgba[4 * SIZE * SIZE], diff[4 * SIZE * SIZE];
+    int failed = 0;
+    for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+        char name[256];
+        snprintf(name, sizeof name, "%s.surf", files[k]);
+        as_scene s;
+        tu_load_surface(&s, name);
+        draw(r, &s, SIZE, SIZE, NULL, rgba, NULL, NULL);
+        snprintf(name, sizeof name, "tests/golden/%s.png", files[k]);
+        int w, h;
+        uint8_t *want;
+        TU_OK(as_read_png(name, &w, &h, &want));
+        assert_true(w == SIZE && h == SIZE);
+        int bad = 0;
+        for (int i = 0; i < SIZE * SIZE; i++) {
+            int off = 0;
+            for (int c = 0; c < 4; c++)
+                off |= abs(rgba[4 * i + c] - want[4 * i + c]) > TOL_LEVELS;
+            bad += off;
+            diff[4 * i] = off ? 255 : rgba[4 * i] / 3;
+            diff[4 * i + 1] = off ? 0 : rgba[4 * i + 1] / 3;
+            diff[4 * i + 2] = off ? 0 : rgba[4 * i + 2] / 3;
+            diff[4 * i + 3] = 255;
+        }
+        printf("    %-10s %d of %d pixels differ from the golden image\n",
+               files[k], bad, SIZE * SIZE);
+        if (bad > 0.003 * SIZE * SIZE) {
+            const char *dir = getenv("ALGSURF_TEST_OUT");
+            dir = dir && *dir ? dir : "build/test-out";
+            mkdir(dir, 0755);
+            snprintf(name, sizeof name, "%s/caster-%s-diff.png", dir,
+                     files[k]);
+            as_write_png(name, SIZE, SIZE, 4, diff, NULL, 0);
+            snprintf(name, sizeof name, "%s/caster-%s-got.png", dir,
+                     files[k]);
+            as_write_png(name, SIZE, SIZE, 4, rgba, NULL, 0);
+            printf("    << more than 0.3%%: see %s\n", name);
+            failed++;
+        }
+        free(want);
+        as_scene_free(&s);
+    }
+    as_cpu_renderer_destroy(r);
+    if (failed)
+        fail_msg("%d golden images not matched", failed);
+}
+
+/* Silhouette antialiasing: each pixel the pass changes is close to the
+ * mean of the four pixels of a picture of twice the size without it (the
+ * samples' rays), as test_gl checks the GL pass; Chmutov 16 has several
+ * slabs a tile, so samples that miss one slab go on to the next. */
+static void test_aa_samples(void **state)
+{
+    (void)state;
+    enum { W = 128, BIG = 2 * W };
+    static uint8_t aa[4 * W * W], plain[4 * W * W], sup[4 * BIG * BIG];
+    as_cpu_renderer *r;
+    TU_OK(as_cpu_renderer_create(&r));
+    as_scene s;
+    tu_load_surface(&s, "chmutov16.surf");
+    as_render_stats st;
+    draw(r, &s, W, W, NULL, aa, NULL, &st);
+    as_render_opts o = {.no_antialias = 1};
+    draw(r, &s, W, W, &o, plain, NULL, NULL);
+    draw(r, &s, BIG, BIG, &o, sup, NULL, NULL);
+    int changed = 0, close = 0;
+    double err_aa = 0, err_plain = 0;
+    for (int q = 1; q < W - 1; q++)
+        for (int p = 1; p < W - 1; p++) {
+            const uint8_t *a = aa + 4 * (q * W + p), *c = plain + 4 * (q * W + p);
+            int moved = 0;
+            double worst = 0;
+            for (int k = 0; k < 3; k++)
+                moved |= a[k] != c[k];
+            if (!moved)
+                continue;
+            for (int k = 0; k < 3; k++) {
+                int sum = 0;
+                for (int j = 0; j < 4; j++) {
+                    int x = 2 * p + (j & 1), y = 2 * q + (j >> 1);
+                    sum += sup[4 * ((size_t)y * BIG + x) + k];
+                }
+                double want = sum / 4.0;
+                worst = fmax(worst, fabs(a[k] - want));
+                err_aa += fabs(a[k] - want);
+                err_plain += fabs(c[k] - want);
+            }
+            changed++;
+            close += worst <= 16;
+        }
+    printf("    %d slabs, %d pixels antialiased: %d changed, %d within 16 "
+           "of the supersampled mean; mean error %.2f (without the pass "
+           "%.2f)\n", st.slabs, st.aa_pixels, changed, close,
+           err_aa / (3.0 * changed), err_plain / (3.0 * changed));
+    assert_true(st.slabs > 1);
+    assert_true(changed > W && changed <= st.aa_pixels);
+    assert_true(close >= 0.6 * changed);
+    assert_true(err_aa < 0.5 * err_plain);
+    as_scene_free(&s);
+    as_cpu_renderer_destroy(r);
+}
+
+/* The same picture and depth on one thread and on three, and from a
+ * renderer that drew another frame before (its octree, pool and buffers
+ * reused). */
+static void test_threads_same(void **state)
+{
+    (void)state;
+    enum { W = 120, H = 90 };
+    static uint8_t a[4 * W * H], b[4 * W * H];
+    static float da[W * H], db[W * H];
+    as_cpu_renderer *r1, *r3;
+    TU_OK(as_cpu_renderer_create(&r1));
+    TU_OK(as_cpu_renderer_create(&r3));
+    as_scene s, other;
+    tu_load_surface(&s, "barth10.surf");
+    tu_load_surface(&other, "kummer.surf");
+    draw(r3, &other, 40, 30, &(as_render_opts){.threads = 3}, a, da, NULL);
+    draw(r1, &s, W, H, &(as_render_opts){.threads = 1}, a, da, NULL);
+    draw(r3, &s, W, H, &(as_render_opts){.threads = 3}, b, db, NULL);
+    assert_memory_equal(a, b, sizeof a);
+    assert_memory_equal(da, db, sizeof da);
+    as_scene_free(&s);
+    as_scene_free(&other);
+    as_cpu_renderer_destroy(r1);
+    as_cpu_renderer_destroy(r3);
+}
+
+/* Bad options and scenes: AS_ERR_ARG with a message, nothing drawn. */
+static void test_contracts(void **state)
+{
+    (void)state;
+    as_cpu_renderer *r;
+    TU_OK(as_cpu_renderer_create(&r));
+    as_scene s;
+    tu_load_surface(&s, "sphere.surf");
+    uint8_t rgba[4 * 16 * 16];
+    float depth[16 * 16];
+    as_render_opts sing = {.singularities = AS_SING_MARK};
+    assert_int_equal(as_cpu_renderer_draw(r, &s, 16, 16, &sing, rgba, depth,
+                                          NULL),
+                     AS_ERR_ARG);
+    assert_non_null(strstr(as_error_message(), "singularit"));
+    as_render_opts threads = {.threads = -1};
+    assert_int_equal(as_cpu_renderer_draw(r, &s, 16, 16, &threads, rgba,
+                                          depth, NULL),
+                     AS_ERR_ARG);
+    assert_int_equal(as_cpu_renderer_draw(r, &s, 0, 16, NULL, rgba, depth,
+                                          NULL),
+                     AS_ERR_ARG);
+    assert_int_equal(as_cpu_renderer_draw(r, &s, 16, AS_MAX_IMAGE_SIDE + 1,
+                                          NULL, rgba, depth, NULL),
+                     AS_ERR_ARG);
+    as_scene empty;
+    as_scene_init(&empty);
+    assert_int_equal(as_cpu_renderer_draw(r, &empty, 16, 16, NULL, rgba,
+                                          depth, NULL),
+                     AS_ERR_ARG);
+    /* the identically zero equation: every point is on it */
+    TU_OK(as_scene_set_equation(&empty, "x - x", NULL));
+    TU_OK(as_scene_compile(&empty));
+    assert_int_equal(as_cpu_renderer_draw(r, &empty, 16, 16, NULL, rgba,
+                                          depth, NULL),
+                     AS_ERR_ARG);
+    /* a nonzero constant: nothing to hit, the background everywhere */
+    TU_OK(as_scene_set_equation(&empty, "3", NULL));
+    TU_OK(as_scene_compile(&empty));
+    as_render_stats st;
+    TU_OK(as_cpu_renderer_draw(r, &empty, 16, 16, NULL, rgba, NULL, &st));
+    for (int i = 0; i < 16 * 16; i++)
+        assert_int_equal(rgba[4 * i + 3],
+                         (uint8_t)lrintf(255 * empty.style.background[3]));
+    /* a sphere drawn after all that: the renderer still works */
+    TU_OK(as_cpu_renderer_draw(r, &s, 16, 16, NULL, rgba, depth, NULL));
+    assert_true(depth[8 * 16 + 8] >= 0 && depth[0] < 0);
+    as_scene_free(&empty);
+    as_scene_free(&s);
+    as_cpu_renderer_destroy(r);
+    as_cpu_renderer_destroy(NULL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_contracts),
+        cmocka_unit_test(test_threads_same),
+        cmocka_unit_test(test_matches_reference),
+        cmocka_unit_test(test_golden_images),
+        cmocka_unit_test(test_aa_samples),
+        cmocka_unit_test(test_certified),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
