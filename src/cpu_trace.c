@@ -42,10 +42,12 @@ struct as_cpu_renderer {
     as__pool *pool;
     int pool_threads;   /* the count the pool was made for (0: none yet) */
     unsigned char *blocks, *unc;
+    double *block_w;    /* per pixel block the w range of its cells      */
     uint32_t *list;     /* uncertain pixels, then their patches          */
     uint32_t *edges;    /* silhouette pixels (x | y << 16)               */
     float *samples;     /* 4 RGBA samples per silhouette pixel           */
-    size_t blocks_cap, unc_cap, list_cap, edges_cap, samples_cap;
+    size_t blocks_cap, block_w_cap, unc_cap, list_cap, edges_cap,
+        samples_cap;
 };
 
 static double now_ms(void)
@@ -71,6 +73,7 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     as__plan_free(&r->plan);
     as__pool_destroy(r->pool);
     free(r->blocks);
+    free(r->block_w);
     free(r->unc);
     free(r->list);
     free(r->edges);
@@ -273,8 +276,10 @@ typedef struct frame_in {
     float *depth;
     unsigned char *unc;     /* per pixel: 0, or 1 + the first slab in doubt */
     const unsigned char *blocks;
+    const double *block_w; /* per block: every hit's w lies in it       */
     int bx;
     double round_err;
+    double light[AS_MAX_LIGHTS][3]; /* the style's lights in world space */
 } frame_in;
 
 /* ---- the root search ---- */
@@ -584,28 +589,38 @@ static void ray_poly(const frame_in *F, int slot, int col, double v, ray *r)
     }
 }
 
-/* cv and cu of ray_poly's ray, for its normal; du moves the ray right of
+/* cu of ray_poly's ray (its normal needs it); du moves the ray right of
  * its column's centre by du (tile units), to first order (as
  * aa.comp.glsl's samples): c gains du cu. */
-static void ray_derivs(const frame_in *F, int slot, int col, double v,
-                       double du, ray *r)
+static void ray_du(const frame_in *F, int slot, int col, double du, ray *r)
 {
     int n = F->n, rl = F->rl;
-    const double *H = column(F, F->h, slot, col);
     const double *HU = column(F, F->hu, slot, col);
-    double b[NMAX], dbv[NMAX];
-    basis_d(F->d, v, b, dbv);
     for (int k = 0; k < n; k++)
-        r->cv[k] = r->cu[k] = 0;
-    for (int j = 0; j < n; j++) {
-        const double *row = H + (size_t)j * rl, *urow = HU + (size_t)j * rl;
-        for (int k = 0; k < n; k++) {
-            r->cv[k] += dbv[j] * row[k];
-            r->cu[k] += r->bv[j] * urow[k];
-        }
+        r->cu[k] = r->bv[0] * HU[k];
+    for (int j = 1; j < n; j++) {
+        const double *row = HU + (size_t)j * rl;
+        for (int k = 0; k < n; k++)
+            r->cu[k] += r->bv[j] * row[k];
     }
     for (int k = 0; du != 0 && k < n; k++)
         r->c[k] += du * r->cu[k];
+}
+
+/* cv of ray_poly's ray at v, for a hit's normal. */
+static void ray_dv(const frame_in *F, int slot, int col, double v, ray *r)
+{
+    int n = F->n, rl = F->rl;
+    const double *H = column(F, F->h, slot, col);
+    double b[NMAX], dbv[NMAX];
+    basis_d(F->d, v, b, dbv);
+    for (int k = 0; k < n; k++)
+        r->cv[k] = dbv[0] * H[k];
+    for (int j = 1; j < n; j++) {
+        const double *row = H + (size_t)j * rl;
+        for (int k = 0; k < n; k++)
+            r->cv[k] += dbv[j] * row[k];
+    }
 }
 
 /* The unit normal at slab t of the ray through (px, py) from dg = (dg/du,
@@ -667,7 +682,7 @@ static int shade_hit(const frame_in *F, const float *sl, double px,
     for (int i = 0; i < 3; i++)
         view[i] = n[i] - f[i];
     as__normalize(view);
-    as__shade(&F->style, F->fr, nrm, view, rgb);
+    as__shade_lit(&F->style, (const double(*)[3])F->light, nrm, view, rgb);
     return 1;
 }
 
@@ -718,6 +733,21 @@ static int slab_interval(const float *sl, double a, double b, double *ta,
     return *tb > *ta;
 }
 
+/* The part [a, b] of the ray n->f of a position in pixel (p, q) that
+ * can hold a hit: its clip interval within its pixel block's w range
+ * (the octree's cells that the block sees); 0 if empty. */
+static int ray_interval(const frame_in *F, int p, int q, const double n[3],
+                        const double f[3], double *a, double *b)
+{
+    if (!as_clip_interval(&F->clip, n, f, a, b))
+        return 0;
+    const double *wr = F->block_w + 2 * ((size_t)(q / BLOCK) * F->bx +
+                                         p / BLOCK);
+    *a = fmax(*a, wr[0]);
+    *b = fmin(*b, wr[1]);
+    return *b > *a;
+}
+
 /* The hit of the last pixel traced in a row: its slot (-1: none) and t
  * in that slab, where the next pixel's search starts. */
 typedef struct hint {
@@ -738,7 +768,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h)
     int unc = 0, hit = -1;
     double n[3], f[3], a, b, thit = 0;
     as_frustum_ray(F->fr, p, q, n, f);
-    if (first >= 0 && as_clip_interval(&F->clip, n, f, &a, &b)) {
+    if (first >= 0 && ray_interval(F, p, q, n, f, &a, &b)) {
         for (int k = 0; k < pl->slabs; k++) {
             const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
             double ta, tb, e = F->round_err + sl[8];
@@ -758,7 +788,8 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h)
                 unc = 1 + k;
             if (t < 0)
                 continue;
-            ray_derivs(F, first + k, col, v, 0, &r);
+            ray_du(F, first + k, col, 0, &r);
+            ray_dv(F, first + k, col, v, &r);
             hit = first + k;
             thit = t;
             depth = (float)(sl[4] + t * (sl[5] - sl[4]));
@@ -834,12 +865,13 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
     int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
     double ox = (k & 1) * 0.5 - 0.25, oy = (k >> 1) * 0.5 - 0.25;
     double px = p + ox, py = q + oy, n[3], f[3], a, b;
+    double w = F->depth[(size_t)q * F->fr->width + p]; /* the pixel's hit */
     float rgb[3];
     for (int i = 0; i < 3; i++)
         out[i] = F->style.background[i];
     out[3] = 0;
     as_frustum_ray(F->fr, px, py, n, f);
-    if (!as_clip_interval(&F->clip, n, f, &a, &b))
+    if (!ray_interval(F, p, q, n, f, &a, &b))
         return;
     for (int s = 0; s < pl->slabs; s++) {
         const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + s);
@@ -850,15 +882,21 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
         int col = p - (int)sl[6];
         double v = (py - sl[2]) / (sl[3] - sl[2]);
         ray_poly(F, first + s, col, v, &r);
-        ray_derivs(F, first + s, col, v, ox / (sl[1] - sl[0]), &r);
+        ray_du(F, first + s, col, ox / (sl[1] - sl[0]), &r);
         if (!sign_change(F->n, r.c))
             continue;
         restrict_to(F->d, r.c, ta, tb, cr);
+        /* the pixel's own hit, where it lies in this slab, starts the
+         * search (near_root checks that nothing lies before it) */
+        double hint = (w - sl[4]) / (sl[5] - sl[4]);
+        hint = w >= 0 && hint >= ta && hint <= tb ? (hint - ta) / (tb - ta)
+                                                  : -1;
         lean_cover cover;
-        if (find_root(F, cr, -1, &t, &cover) == AS_ROOT_NONE ||
+        if (find_root(F, cr, hint, &t, &cover) == AS_ROOT_NONE ||
             !(t >= 0 && t <= 1))
             continue;
         t = ta + t * (tb - ta);
+        ray_dv(F, first + s, col, v, &r);
         if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
             memcpy(out, rgb, sizeof rgb);
         else
@@ -1000,18 +1038,22 @@ static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
     int W = fr->width, H = fr->height, bx = (W + BLOCK - 1) / BLOCK;
     int by = (H + BLOCK - 1) / BLOCK;
     if (!as__grow((void **)&r->blocks, &r->blocks_cap, (size_t)bx * by) ||
+        !as__grow((void **)&r->block_w, &r->block_w_cap,
+                  (size_t)bx * by * 2 * sizeof *r->block_w) ||
         !as__grow((void **)&r->unc, &r->unc_cap, (size_t)W * H))
         return as__fail(AS_ERR_NOMEM, "out of memory for a %dx%d frame", W,
                         H);
     as__plan_blocks(pl, pl->oct_built && pl->oct.valid ? &pl->oct : NULL,
-                    BLOCK, bx, by, r->blocks);
+                    BLOCK, bx, by, r->blocks, r->block_w);
     frame_in F = {.pl = pl, .fr = fr, .d = pl->deg, .n = pl->deg + 1,
                   .rl = as__plan_row_len(pl->deg), .rgba = rgba,
                   .depth = depth, .unc = r->unc, .blocks = r->blocks,
-                  .bx = bx};
+                  .block_w = r->block_w, .bx = bx};
     binom_init();
     as_clip_resolve(&scene->clip, &F.clip);
     as_style_resolve(&scene->style, &F.style);
+    for (int l = 0; l < F.style.nlights; l++)
+        as__light_world(fr, F.style.light[l].dir, F.light[l]);
     F.ro.method = o->method;
     F.ro.tol = ROOT_TOL;
     F.per_cols = (size_t)pl->tw * F.n * F.rl;

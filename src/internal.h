@@ -417,6 +417,10 @@ as_status as__import_pic(as_scene *s, const char *text, const char *name);
  * in world coordinates, with the style's lights (as_style_resolve'd). */
 void as__shade(const as_style *st, const as_frustum *fr, const double n[3],
                const double view[3], float rgb[3]);
+/* The same with the lights' world directions L[l] (as__light_world) given:
+ * for a frame's many hits. */
+void as__shade_lit(const as_style *st, const double (*L)[3],
+                   const double n[3], const double view[3], float rgb[3]);
 /* A light's direction (camera space: x right, y up, z towards the viewer)
  * in world coordinates, unit length. */
 void as__light_world(const as_frustum *fr, const float dir[3],
@@ -573,9 +577,11 @@ void as__plan_adopt_octree(as_plan *p, as_octree *o, uint64_t key);
  * pixel, of some cell of the frame's octree o (the surface lies in those
  * cells, so every other ray misses: docs/DESIGN.md, "The ray pass on
  * llvmpipe"); without an octree (o NULL) every block of an active
- * tile. */
+ * tile. wr (NULL: not wanted) gets per block the range of w of those
+ * cells, 2 doubles (lo, hi; without an octree all of w): every hit of a
+ * block's rays lies in it. */
 void as__plan_blocks(const as_plan *pl, const as_octree *o, int side,
-                     int bx, int by, unsigned char *out);
+                     int bx, int by, unsigned char *out, double *wr);
 
 /* ---- the first frame's octree built ahead (plan_ahead.c) ---- */
 

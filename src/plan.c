@@ -824,6 +824,10 @@ int as__octree_levels_for_degree(int d)
 
 /* ---- the pixel blocks a frame's rays may hit the surface in ---- */
 
+/* Widening of a block's w range beyond its cells' (their corners' depths
+ * rounded). */
+#define BLOCK_W_MARGIN 1e-9
+
 /* Whether block (i, j) of side `side` meets an active tile of the plan. */
 static int block_in_tiles(const as_plan *pl, int side, int i, int j)
 {
@@ -838,9 +842,14 @@ static int block_in_tiles(const as_plan *pl, int side, int i, int j)
 }
 
 void as__plan_blocks(const as_plan *pl, const as_octree *o, int side,
-                     int bx, int by, unsigned char *out)
+                     int bx, int by, unsigned char *out, double *wr)
 {
-    memset(out, !o, (size_t)bx * by);
+    size_t nb = (size_t)bx * by;
+    memset(out, !o, nb);
+    for (size_t b = 0; wr && b < nb; b++) {
+        wr[2 * b] = o ? INFINITY : -INFINITY;
+        wr[2 * b + 1] = o ? -INFINITY : INFINITY;
+    }
     for (int c = 0; o && c < o->ncells; c++) {
         const double *rect = pl->foot + 6 * (size_t)c;
         /* fmax/fmin also map an unbounded (or NaN) side to the image's */
@@ -849,8 +858,15 @@ void as__plan_blocks(const as_plan *pl, const as_octree *o, int side,
         double y0 = fmax(floor((rect[2] - 1) / side), 0);
         double y1 = fmin(floor((rect[3] + 1) / side), by - 1);
         for (int j = (int)y0; j <= y1; j++)
-            for (int i = (int)x0; i <= x1; i++)
-                out[(size_t)j * bx + i] = 1;
+            for (int i = (int)x0; i <= x1; i++) {
+                size_t b = (size_t)j * bx + i;
+                out[b] = 1;
+                if (wr) {
+                    wr[2 * b] = fmin(wr[2 * b], rect[4] - BLOCK_W_MARGIN);
+                    wr[2 * b + 1] =
+                        fmax(wr[2 * b + 1], rect[5] + BLOCK_W_MARGIN);
+                }
+            }
     }
     for (int j = 0; j < by; j++)
         for (int i = 0; i < bx; i++)

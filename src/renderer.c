@@ -948,7 +948,7 @@ static int live_blocks(as_renderer *r, const as_plan *pl,
                        nb);
         return 0;
     }
-    as__plan_blocks(pl, o, PIXEL_BLOCK, bx, by, r->blocks);
+    as__plan_blocks(pl, o, PIXEL_BLOCK, bx, by, r->blocks, NULL);
     int nv = 0;
     for (int j = 0; j < by; j++)
         for (int i = 0; i < bx; i++)

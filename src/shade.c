@@ -46,8 +46,8 @@ void as__light_world(const as_frustum *fr, const float dir[3],
     as__normalize(out);
 }
 
-void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
-               const double view[3], float rgb[3])
+void as__shade_lit(const as_style *st, const double (*L)[3],
+                   const double nrm[3], const double view[3], float rgb[3])
 {
     double n[3] = {nrm[0], nrm[1], nrm[2]};
     int front = as__dot(n, view) >= 0;
@@ -59,12 +59,11 @@ void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
     double spec[3] = {0, 0, 0};
     for (int l = 0; l < st->nlights; l++) {
         const as_light *li = &st->light[l];
-        double L[3], H[3];
-        as__light_world(fr, li->dir, L);
+        double H[3];
         for (int i = 0; i < 3; i++)
-            H[i] = L[i] + view[i];
+            H[i] = L[l][i] + view[i];
         as__normalize(H);
-        double nl = fmax(0, as__dot(n, L));
+        double nl = fmax(0, as__dot(n, L[l]));
         double nh = nl > 0 ? pow(fmax(0, as__dot(n, H)), st->shininess) : 0;
         for (int i = 0; i < 3; i++) {
             diff[i] += nl * li->color[i];
@@ -73,4 +72,13 @@ void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
     }
     for (int i = 0; i < 3; i++)
         rgb[i] = (float)fmin(1, base[i] * diff[i] + st->specular * spec[i]);
+}
+
+void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
+               const double view[3], float rgb[3])
+{
+    double L[AS_MAX_LIGHTS][3];
+    for (int l = 0; l < st->nlights; l++)
+        as__light_world(fr, st->light[l].dir, L[l]);
+    as__shade_lit(st, (const double(*)[3])L, nrm, view, rgb);
 }
