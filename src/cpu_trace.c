@@ -183,16 +183,46 @@ static void deriv(int d, const double *c, double *dc)
         dc[k] = d * (c[k + 1] - c[k]);
 }
 
-/* c restricted to [ta, tb] into out (a copy where that is all of it). */
+/* De Casteljau in place: c becomes its piece on [0, t] (keep_left) or
+ * on [t, 1]; the left piece's points are the first of each level, the
+ * right piece's the last. as_bern_subdivide's arithmetic without its
+ * copies, for the many small restrictions of a frame. */
+static void keep_left(int d, double *c, double t)
+{
+    double s = 1 - t;
+    for (int r = 1; r <= d; r++)
+        for (int i = d; i >= r; i--)
+            c[i] = s * c[i - 1] + t * c[i];
+}
+
+static void keep_right(int d, double *c, double t)
+{
+    double s = 1 - t;
+    for (int r = 1; r <= d; r++)
+        for (int i = 0; i <= d - r; i++)
+            c[i] = s * c[i] + t * c[i + 1];
+}
+
+/* Both pieces at t: l gets [0, t], c becomes [t, 1]. */
+static void split(int d, double *c, double t, double *l)
+{
+    double s = 1 - t;
+    for (int r = 0; r <= d; r++) {
+        l[r] = c[0];
+        for (int i = 0; i < d - r; i++)
+            c[i] = s * c[i] + t * c[i + 1];
+    }
+}
+
+/* c restricted to [ta, tb] into out. */
 static void restrict_to(int d, const double *c, double ta, double tb,
                         double *out)
 {
-    if (ta == 0 && tb == 1)
-        memcpy(out, c, (size_t)(d + 1) * sizeof *c);
-    else if (ta == 0)
-        as_bern_subdivide(d, c, tb, out, NULL);
-    else
-        as_bern_restrict(d, c, ta, tb, out);
+    memcpy(out, c, (size_t)(d + 1) * sizeof *c);
+    if (tb < 1)
+        keep_left(d, out, tb);
+    if (ta > 0)
+        keep_right(d, out, ta / tb);
 }
 
 /* ---- the uncertain test (glsl/trace.glsl, with the bound e the same
@@ -209,7 +239,7 @@ static double exclusion_near(int d, const double *c, double e, double hi)
     unsigned idx = 0;
     for (int it = 0; it < UNC_STEPS; it++) {
         double w = hi / (double)(1u << level), p[NMAX];
-        as_bern_restrict(d, c, idx * w, (idx + 1) * w, p);
+        restrict_to(d, c, idx * w, (idx + 1) * w, p);
         if (sign_change(d + 1, p)) {
             if (level == UNC_DEPTH)
                 return 0;
@@ -416,7 +446,7 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
             sp--;
             a = stack[sp][0];
             b = stack[sp][1];
-            as_bern_restrict(d, c, a, b, cc);
+            restrict_to(d, c, a, b, cc);
             prev = NAN;
             continue;
         }
@@ -428,14 +458,7 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
         }
         step = x - prev;
         prev = x;
-        /* de Casteljau at xl: l gets the left piece, and cc, in place,
-         * ends as the right one (its last point at each level) */
-        double s = 1 - xl;
-        for (int r = 0; r <= d; r++) {
-            l[r] = cc[0];
-            for (int i = 0; i < d - r; i++)
-                cc[i] = s * cc[i] + xl * cc[i + 1];
-        }
+        split(d, cc, xl, l);
         if (polygon_changes(d, l)) {
             if (sp == LEAN_STACK)
                 return -1;
@@ -466,16 +489,15 @@ static int near_root(int d, const double *c, double x0, double *root,
     double l[NMAX], m[NMAX], rest[NMAX];
     memcpy(rest, c, (size_t)(d + 1) * sizeof *c);
     if (q > 0) {
-        as_bern_subdivide(d, c, q, l, rest);
+        split(d, rest, q, l);
         if (polygon_changes(d, l))
             return 0;
         cv->floor = min_abs(d + 1, l);
         cv->upto = q;
     }
+    memcpy(m, rest, (size_t)(d + 1) * sizeof *m);
     if (r < 1)
-        as_bern_subdivide(d, rest, (r - q) / (1 - q), m, NULL);
-    else
-        memcpy(m, rest, (size_t)(d + 1) * sizeof *m);
+        keep_left(d, m, (r - q) / (1 - q));
     if (!one_root(d, m))
         return 0;
     *root = q + newton_root(d, m, (x0 - q) / (r - q), ROOT_TOL / (r - q)) *
@@ -717,7 +739,8 @@ static double slab_root(const frame_in *F, const double *c, double ta,
         S->near = min_abs(d + 1, S->cr);
         return -1;
     }
-    as_bern_subdivide(d, S->cr, t, S->cl, NULL);
+    memcpy(S->cl, S->cr, (size_t)(d + 1) * sizeof *S->cl);
+    keep_left(d, S->cl, t);
     S->near = min_abs(d, S->cl);
     return ta + t * (tb - ta);
 }

@@ -1,9 +1,10 @@
 #!/bin/sh
 # The gallery, surfaces/*.surf: each file carries what the gallery promises
 # (title, description, degree, singular points and source), renders at a
-# small size without error through the default GL path with its own camera
-# and clip region, shows the surface (a share of the pixels hit), and has
-# the hit mask of the double-precision CPU reference renderer.
+# small size without error through the GL path (EGL) and the CPU ray
+# caster with its own camera and clip region, shows the surface (a share
+# of the pixels hit), and has the hit mask of the double-precision CPU
+# reference renderer in both.
 #   sh tests/cli_gallery.sh BUILD_DIR
 set -u
 build=${1:-build}
@@ -31,7 +32,7 @@ pfm_values() {
     tail -c $((side * side * 4)) "$1" | od -An -v -tf4 -w4
 }
 
-# "HITS OFF": pixels the GL image hits, and pixels where it and the
+# "HITS OFF": pixels the image hits, and pixels where it and the
 # reference disagree about a hit.
 mask_stats() {
     pfm_values "$1" >"$tmp/a" && pfm_values "$2" >"$tmp/b" &&
@@ -51,22 +52,24 @@ for f in "$top"/surfaces/*.surf; do
     done
     grep -q "^# .*degree [0-9]" "$f" || grep -q "^# Degree [0-9]" "$f" ||
         bad "$name: the degree is not stated in a comment"
-    if ! "$render" "$f" -o "$tmp/$name.png" --depth "$tmp/$name.pfm" \
-            --size "${side}x$side" --no-aa 2>"$tmp/err"; then
-        bad "$name: render failed: $(head -n 1 "$tmp/err")"
-        continue
-    fi
-    [ -s "$tmp/err" ] && bad "$name: messages: $(head -n 1 "$tmp/err")"
     if ! "$render" "$f" -o "$tmp/$name.cpu.png" --depth "$tmp/$name.cpu.pfm" \
             --size "${side}x$side" --no-aa -b cpu 2>"$tmp/err"; then
         bad "$name: reference render failed: $(head -n 1 "$tmp/err")"
         continue
     fi
-    set -- $(mask_stats "$tmp/$name.pfm" "$tmp/$name.cpu.pfm")
-    [ "${1:-0}" -ge "$min_hits" ] ||
-        bad "$name: only ${1:-0} of $((side * side)) pixels hit the surface"
-    [ "${2:-0}" -le "$max_off" ] ||
-        bad "$name: ${2:-0} pixels differ from the reference (limit $max_off)"
+    for b in egl cpu-fast; do
+        if ! "$render" "$f" -o "$tmp/$name.png" --depth "$tmp/$name.pfm" \
+                --size "${side}x$side" --no-aa -b $b 2>"$tmp/err"; then
+            bad "$name: render with $b failed: $(head -n 1 "$tmp/err")"
+            continue
+        fi
+        [ -s "$tmp/err" ] && bad "$name ($b): messages: $(head -n 1 "$tmp/err")"
+        set -- $(mask_stats "$tmp/$name.pfm" "$tmp/$name.cpu.pfm")
+        [ "${1:-0}" -ge "$min_hits" ] ||
+            bad "$name ($b): only ${1:-0} of $((side * side)) pixels hit the surface"
+        [ "${2:-0}" -le "$max_off" ] ||
+            bad "$name ($b): ${2:-0} pixels differ from the reference (limit $max_off)"
+    done
 done
 # The degree each file states is the degree of its equation: checked by
 # test_parse (test_gallery_degrees).

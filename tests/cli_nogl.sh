@@ -50,5 +50,19 @@ fi
 nogl "$build/algsurf-render" surfaces/barth6.surf -s 64x64 --backend cpu-fast \
     --singularities mark -o "$tmp/sing.png" >"$tmp/out" 2>&1 ||
     bad "--backend cpu-fast --singularities mark failed: $(tail -n 2 "$tmp/out")"
+# Without --backend, on a machine that shows no GPU, a small scene of low
+# degree is drawn by the CPU ray caster: GL need not work at all.
+if ! ls /dev/dri/renderD* /dev/nvidia0 >/dev/null 2>&1; then
+    nogl "$build/algsurf-render" surfaces/kummer.surf -s 64x48 --stats \
+        -o "$tmp/auto.png" >"$tmp/out" 2>&1 ||
+        bad "the default back end without GL failed: $(tail -n 2 "$tmp/out")"
+    grep -q '^backend cpu-fast' "$tmp/out" ||
+        bad "the default back end without a GPU is not cpu-fast: $(head -n 1 "$tmp/out")"
+    nogl "$build/algsurf-render" surfaces/chmutov16.surf -s 64x48 \
+        -o "$tmp/auto16.png" >"$tmp/out" 2>&1 &&
+        bad "degree 16 without GL did not ask for GL (the caster's limit is 12)"
+else
+    echo "cli_nogl: this machine shows a GPU: the default back end's choice without one was not checked"
+fi
 [ $failed = 0 ] && echo "cli_nogl: without GL the GL tests skip (exit 77) and the rest pass"
 exit $failed

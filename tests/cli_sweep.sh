@@ -82,11 +82,16 @@ sweep cpu-turn "1 1.25 1.5" "mu=1:1.5:3 turn=0:90:3" "$kummer" -b cpu \
 "$render" "$kummer" -b cpu --size 40x40 --param mu=1.25 -o "$tmp/plain1.png" &&
     ! cmp -s "$tmp/plain1.png" "$tmp/cpu-turn/f1.png" ||
     bad "cpu-turn: the frame turned by 45 degrees is not turned"
-if "$render" -e 'x^2 + y^2 + z^2 - 1' --size 8x8 -o "$tmp/gl.png" \
+# the CPU ray caster (no GL needed), and the default back end, whichever
+# it picks here
+sweep fast "1 1.25 1.5" mu=1:1.5:3 "$kummer" -b cpu-fast --size 96x80
+sweep fast-turn - turn=-30:330:4 "$kummer" -b cpu-fast --size 64x64
+sweep auto - mu=1.1:1.6:3 "$kummer" --size 64x64
+if "$render" -e 'x^2 + y^2 + z^2 - 1' -b egl --size 8x8 -o "$tmp/gl.png" \
         2> /dev/null; then
-    sweep gl "1 1.25 1.5" mu=1:1.5:3 "$kummer" --size 96x80
-    sweep gl-noaa - mu=1.1:1.6:5 "$kummer" --size 64x64 --no-aa
-    sweep gl-turn - turn=-30:330:4 "$kummer" --size 64x64
+    sweep gl "1 1.25 1.5" mu=1:1.5:3 "$kummer" -b egl --size 96x80
+    sweep gl-noaa - mu=1.1:1.6:5 "$kummer" -b egl --size 64x64 --no-aa
+    sweep gl-turn - turn=-30:330:4 "$kummer" -b egl --size 64x64
     # the later frames use the first frame's programs
     sed -n 's/.*compile [0-9.]* ms (\([0-9]*\) programs from the cache, \([0-9]*\) built).*/\1 \2/p' \
         "$tmp/gl-noaa/err" | tail -n +2 | grep -v '^0 0$' > "$tmp/progs"
@@ -96,7 +101,7 @@ if "$render" -e 'x^2 + y^2 + z^2 - 1' --size 8x8 -o "$tmp/gl.png" \
     # golden tolerance of the full frames'
     mkdir -p "$tmp/draft" "$tmp/full"
     for m in draft full; do
-        "$render" surfaces/endrass8.surf --size 96x80 --sweep a=0.9:1.1:3 \
+        "$render" surfaces/endrass8.surf -b egl --size 96x80 --sweep a=0.9:1.1:3 \
             -o "$tmp/$m/f%d.png" --stats $([ $m = draft ] && echo --draft) \
             2>"$tmp/$m/err" || bad "draft: the $m sweep failed"
         sed -n 's/.*octree \([0-9]*\) cells.*/\1/p' "$tmp/$m/err" \

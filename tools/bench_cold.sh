@@ -34,7 +34,7 @@ one() {
     [ "$caches" = off ] && off="ALGSURF_NO_CACHE=1 MESA_SHADER_CACHE_DISABLE=true"
     # shellcheck disable=SC2086 # $off: words on purpose
     XDG_CACHE_HOME="$tmp/xdg" /usr/bin/time -f "%e %U %S" -o "$tmp/time" \
-        env $off "$b/algsurf-render" "$surf" --size "${size}x$size" "$@" \
+        env $off "$b/algsurf-render" "$surf" --backend egl --size "${size}x$size" "$@" \
         -o "$tmp/out.png" > /dev/null 2> "$tmp/err" ||
         { cat "$tmp/err" >&2; echo "bench_cold: $b/algsurf-render $surf failed" >&2; exit 1; }
     awk '{ printf "%.2f %.2f\n", $1, $2 + $3 }' "$tmp/time"

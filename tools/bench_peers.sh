@@ -7,6 +7,9 @@
 # 0.9 against surf's picture. Times are whole processes, the median of N
 # runs (wall and CPU seconds, GNU time), after one untimed run of each
 # (which fills the shader caches), with and without antialiasing.
+# algsurf-render twice: with its default back end (on a machine without a
+# GPU the CPU ray caster up to degree 12 and 600,000 pixels) and with
+# --backend egl (the GL renderer, llvmpipe there), "algsurf-render GL".
 #
 #   sh tools/bench_peers.sh [BUILD_DIR]    N=5 runs; SLOW=1 also times surf's
 #                                          antialiasing = 6 on chmutov_pn_16;
@@ -95,9 +98,10 @@ frames() {
         surf)
             surf_script "$scene" "$aa" "$tmp/surf.ppm" "$mu" > "$tmp/s.pic"
             surf-alggeo-nox -q "$tmp/s.pic" ;;
-        ours)
+        ours|oursgl)
             opt=
             [ "$aa" = 1 ] && opt=--no-aa
+            [ "$prog" = oursgl ] && opt="$opt --backend egl"
             [ "$scene" = kummer_sweep ] && opt="$opt --param mu=$mu"
             "$ours" "$scenes/$scene.surf" $opt -o "$tmp/ours.png" ;;
         jsurf)
@@ -115,9 +119,10 @@ sweep_once() {
     surf)
         surf_loop_script "$2" "$tmp/surf" > "$tmp/s.pic"
         surf-alggeo-nox -q "$tmp/s.pic" ;;
-    ours)
+    ours|oursgl)
         opt=
         [ "$2" = 1 ] && opt=--no-aa
+        [ "$1" = oursgl ] && opt="$opt --backend egl"
         "$ours" "$scenes/kummer_sweep.surf" $opt --sweep mu=1:1.54:10 \
             -o "$tmp/ours%02d.png" ;;
     esac
@@ -183,7 +188,7 @@ time_one() {
         png=$tmp/ours.png # the last frame (mu = 1.54) of a sweep
         [ "$1" = kummer_sweep ] && png=$tmp/ours09.png
         case $2 in
-        ours) i=$(check "$1" ours "$png") ;;
+        ours|oursgl) i=$(check "$1" "$2" "$png") ;;
         jsurf) i=$(check "$1" jsurf "$tmp/jsurf.png") ;;
         esac
     fi
@@ -201,6 +206,7 @@ for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel
     fi
     cp "$tmp/ref.ppm" "$tmp/surf.ppm" 2> /dev/null || true
     time_one "$scene" ours 1 "algsurf-render" "off"
+    time_one "$scene" oursgl 1 "algsurf-render GL" "off"
     if [ "$have_jsurf" = 1 ] && [ -f "$scenes/${scene%_procs}.jsurf" ]; then
         cp "$tmp/ref.ppm" "$tmp/surf.ppm" 2> /dev/null || true
         time_one "$scene" jsurf 1 "jsurf" "-q 1"
@@ -211,6 +217,7 @@ for scene in ${SCENES:-sextic sextic_parallel chmutov_pn_16 decic decic_parallel
         time_one "$scene" surf "$surf_aa" "surf" "on ($surf_aa)"
     fi
     time_one "$scene" ours 0 "algsurf-render" "silhouettes"
+    time_one "$scene" oursgl 0 "algsurf-render GL" "silhouettes"
     if [ "$have_jsurf" = 1 ] && [ -f "$scenes/${scene%_procs}.jsurf" ]; then
         time_one "$scene" jsurf 2 "jsurf" "-q 2"
     fi

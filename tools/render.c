@@ -2,6 +2,8 @@
  * camera) offscreen, on the GPU through EGL or OSMesa, or on the CPU. */
 #include "cli.h"
 
+#include <dirent.h>
+
 #include <assert.h>
 #include <getopt.h>
 #include <math.h>
@@ -97,6 +99,7 @@ typedef struct options {
         *singular_map;
     int cpu, exact, caster, debug, stats, no_aa, tiles, slabs, mark_singular,
         draft;
+    int backend_named; /* --backend given (else auto may pick the caster) */
     int precond; /* an as_precondition */
     as_backend backend;
     cli_sweep sweep; /* frames 0: one picture */
@@ -119,6 +122,7 @@ static int own_option(int c, options *o)
         o->cpu = v == CPU;
         o->exact = v == EXACT;
         o->caster = v == CASTER;
+        o->backend_named = v != 0;
         o->backend = v >= CPU ? AS_BACKEND_AUTO : (as_backend)v;
         return 0;
     case O_TILES: return cli_parse_int("--tiles", optarg, 1, 64, &o->tiles);
@@ -444,6 +448,44 @@ static void warn_precision(const options *o, const as_render_stats *st)
                  "drawn as misses", st->nonfinite_pixels);
 }
 
+/* Whether the machine shows a GPU a driver could use: a DRM render node
+ * or an NVIDIA device. Without one, GL here is Mesa's llvmpipe on the
+ * same cores. */
+static int gpu_present(void)
+{
+    DIR *dir = opendir("/dev/dri");
+    int found = access("/dev/nvidia0", F_OK) == 0;
+    for (struct dirent *e; dir && !found && (e = readdir(dir));)
+        found = strncmp(e->d_name, "renderD", 7) == 0;
+    if (dir)
+        closedir(dir);
+    return found;
+}
+
+/* Up to this degree and pixel count, a single frame's whole process is
+ * quicker with the CPU ray caster than with llvmpipe (its GL context
+ * costs ~50 ms; a llvmpipe pixel about 0.6 of a caster pixel): 512^2
+ * with antialiasing, 2 cores, 0.66-0.89x from degree 2 to 12, 0.97x at
+ * 16, and 1.4x at 809^2 (docs/DESIGN.md, "The CPU ray caster"). */
+#define CASTER_MAX_DEGREE 12
+#define CASTER_MAX_PIXELS 600000
+
+/* --backend auto (or none given): the CPU ray caster for a scene whose
+ * frame it draws sooner than llvmpipe on a machine without a GPU, unless
+ * an option asks for what only the GL renderer has (float, the
+ * preconditioning, its shaders, GL debugging). By the scene and size
+ * alone, so that a sweep's frames and their own runs are drawn alike. */
+static void choose_backend(options *o, const as_scene *s, int w, int h)
+{
+    if (o->backend_named || o->cpu || o->exact || o->caster ||
+        o->glsl_dir || o->debug || o->precond ||
+        o->sc.precision == AS_PRECISION_FLOAT ||
+        as_equation_degree(s->eq) > CASTER_MAX_DEGREE ||
+        (double)w * h > CASTER_MAX_PIXELS)
+        return;
+    o->caster = !gpu_present();
+}
+
 /* llvmpipe bins a frame into 64x64 tiles, one tile per rasterizer thread
  * at a time: a frame of one tile gains nothing from its threads, and
  * starting them and handing them every pass cost 1-7% of a 64x64
@@ -756,6 +798,7 @@ int main(int argc, char **argv)
         as_scene_free(&s);
         return rc;
     }
+    choose_backend(&o, &s, img.w, img.h);
     img.rgba = malloc((size_t)img.w * img.h * 4);
     img.depth = malloc((size_t)img.w * img.h * sizeof *img.depth);
     if (o.mark_singular || o.singular_map)
