@@ -20,7 +20,7 @@
 #include <time.h>
 
 /* Side of the pixel blocks taken from the octree (as the GL ray pass's). */
-#define BLOCK 8
+#define BLOCK 4
 /* Rows of pixels a worker claims at a time. */
 #define ROW_CHUNK 4
 /* The uncertain test's constants: glsl/trace.glsl's of the same names. */
@@ -587,7 +587,8 @@ static int ray_uncertain(int d, const double *c, const search *S, double ta,
  * c (in the slab's t) and the v basis; with ray_derivs cv = dc/dv and
  * cu = dc/du too. */
 typedef struct ray {
-    double c[NMAX], cv[NMAX], cu[NMAX], bv[NMAX];
+    double c[NMAX], cv[NMAX], cu[NMAX];
+    const double *bv; /* the v basis it was formed with */
 } ray;
 
 static const double *column(const frame_in *F, const double *table,
@@ -596,18 +597,20 @@ static const double *column(const frame_in *F, const double *table,
     return table + slot * F->per_cols + (size_t)col * F->n * F->rl;
 }
 
-/* c_k = sum_j B_j(v) H[col][j][k]: what every ray needs. */
-static void ray_poly(const frame_in *F, int slot, int col, double v, ray *r)
+/* c_k = sum_j B_j(v) H[col][j][k], bv the v basis B_j(v): what every
+ * ray needs. */
+static void ray_poly(const frame_in *F, int slot, int col, const double *bv,
+                     ray *r)
 {
     int n = F->n, rl = F->rl;
     const double *H = column(F, F->h, slot, col);
-    basis(F->d, v, r->bv);
+    r->bv = bv;
     for (int k = 0; k < n; k++)
-        r->c[k] = r->bv[0] * H[k];
+        r->c[k] = bv[0] * H[k];
     for (int j = 1; j < n; j++) {
         const double *row = H + (size_t)j * rl;
         for (int k = 0; k < n; k++)
-            r->c[k] += r->bv[j] * row[k];
+            r->c[k] += bv[j] * row[k];
     }
 }
 
@@ -629,13 +632,13 @@ static void ray_du(const frame_in *F, int slot, int col, double du, ray *r)
         r->c[k] += du * r->cu[k];
 }
 
-/* cv of ray_poly's ray at v, for a hit's normal. */
-static void ray_dv(const frame_in *F, int slot, int col, double v, ray *r)
+/* cv of ray_poly's ray, for a hit's normal; dbv the derivative of the v
+ * basis. */
+static void ray_dv(const frame_in *F, int slot, int col, const double *dbv,
+                   ray *r)
 {
     int n = F->n, rl = F->rl;
     const double *H = column(F, F->h, slot, col);
-    double b[NMAX], dbv[NMAX];
-    basis_d(F->d, v, b, dbv);
     for (int k = 0; k < n; k++)
         r->cv[k] = dbv[0] * H[k];
     for (int j = 1; j < n; j++) {
@@ -771,12 +774,46 @@ static int ray_interval(const frame_in *F, int p, int q, const double n[3],
     return *b > *a;
 }
 
-/* The hit of the last pixel traced in a row: its slot (-1: none) and t
- * in that slab, where the next pixel's search starts. */
+/* What a row's pixels share: the hit of the last pixel traced (its slot,
+ * -1 for none, and t in that slab), where the next pixel's search
+ * starts; and per slab of the tile the v basis of the row and, once a
+ * hit needs it, its derivative (v is the same along a row of a tile). */
 typedef struct hint {
     int slot;
     double t;
+    int vslot[AS_PLAN_MAX_SLABS], dv_ok[AS_PLAN_MAX_SLABS];
+    double bv[AS_PLAN_MAX_SLABS][NMAX], dbv[AS_PLAN_MAX_SLABS][NMAX];
 } hint;
+
+static void hint_reset(hint *h)
+{
+    h->slot = -1;
+    for (int k = 0; k < AS_PLAN_MAX_SLABS; k++)
+        h->vslot[k] = -1;
+}
+
+/* The v basis of slab k (slot `slot`) for row q, from h or made there. */
+static const double *row_basis(const frame_in *F, hint *h, int k, int slot,
+                               const float *sl, int q)
+{
+    if (h->vslot[k] != slot) {
+        basis(F->d, (q - sl[2]) / (sl[3] - sl[2]), h->bv[k]);
+        h->vslot[k] = slot;
+        h->dv_ok[k] = 0;
+    }
+    return h->bv[k];
+}
+
+static const double *row_dbasis(const frame_in *F, hint *h, int k,
+                                const float *sl, int q)
+{
+    if (!h->dv_ok[k]) {
+        double b[NMAX];
+        basis_d(F->d, (q - sl[2]) / (sl[3] - sl[2]), b, h->dbv[k]);
+        h->dv_ok[k] = 1;
+    }
+    return h->dbv[k];
+}
 
 /* Trace pixel (p, q) as the ray pass does: colour, depth and its doubt;
  * h: the hit of the pixel left of it, replaced by this one's. */
@@ -800,8 +837,8 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h)
                 continue;
             ray r;
             int col = p - (int)sl[6];
-            double v = (q - sl[2]) / (sl[3] - sl[2]);
-            ray_poly(F, first + k, col, v, &r);
+            ray_poly(F, first + k, col, row_basis(F, h, k, first + k, sl, q),
+                     &r);
             if (!sign_change(F->n, r.c) && !(min_abs(F->n, r.c) < e))
                 continue; /* a certain miss in this slab */
             double t = slab_root(F, r.c, ta, tb,
@@ -812,7 +849,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h)
             if (t < 0)
                 continue;
             ray_du(F, first + k, col, 0, &r);
-            ray_dv(F, first + k, col, v, &r);
+            ray_dv(F, first + k, col, row_dbasis(F, h, k, sl, q), &r);
             hit = first + k;
             thit = t;
             depth = (float)(sl[4] + t * (sl[5] - sl[4]));
@@ -838,7 +875,8 @@ static void trace_rows(void *arg, int worker, size_t begin, size_t end)
     int W = F->fr->width;
     (void)worker;
     for (size_t q = begin; q < end; q++) {
-        hint h = {-1, 0};
+        hint h;
+        hint_reset(&h);
         for (int p = 0; p < W; p++) {
             if (F->blocks[(q / BLOCK) * F->bx + p / BLOCK]) {
                 trace_pixel(F, p, (int)q, &h);
@@ -903,8 +941,9 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
             continue;
         ray r;
         int col = p - (int)sl[6];
-        double v = (py - sl[2]) / (sl[3] - sl[2]);
-        ray_poly(F, first + s, col, v, &r);
+        double bv[NMAX], dbv[NMAX];
+        basis_d(F->d, (py - sl[2]) / (sl[3] - sl[2]), bv, dbv);
+        ray_poly(F, first + s, col, bv, &r);
         ray_du(F, first + s, col, ox / (sl[1] - sl[0]), &r);
         if (!sign_change(F->n, r.c))
             continue;
@@ -919,7 +958,7 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
             !(t >= 0 && t <= 1))
             continue;
         t = ta + t * (tb - ta);
-        ray_dv(F, first + s, col, v, &r);
+        ray_dv(F, first + s, col, dbv, &r);
         if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
             memcpy(out, rgb, sizeof rgb);
         else
