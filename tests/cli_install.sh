@@ -104,7 +104,8 @@ cc -std=c11 -Wall -Wextra -Werror $san render_png.c $flags -o dyn 2>"$tmp/cc" ||
 cc -std=c11 -Wall -Wextra -Werror $san render_png.c $static -o sta 2>"$tmp/cc" ||
     { bad "the example does not link statically:"; cat "$tmp/cc"; }
 surf=$root/share/algsurf/surfaces/kummer.surf
-"$render" "$surf" -o ref.png --size 96x96 || bad "algsurf-render failed"
+"$render" "$surf" -o ref.png --size 96x96 --backend gl ||
+    bad "algsurf-render failed"
 # "same pixels": no pixel differs at all (ImageMagick's count of them).
 same_pixels() {
     [ "$(compare -metric AE "$1" "$2" null: 2>&1)" = 0 ]

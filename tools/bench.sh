@@ -1,8 +1,9 @@
 #!/bin/sh
 # make bench: the frame-time table (algsurf-bench), a sweep over degree
 # and one over pixel count (bench-sweep, one process per row), cold first
-# frames (tools/bench_cold.sh), written to bench/out/ as CSV and Markdown,
-# and plotted with gnuplot.
+# frames (tools/bench_cold.sh), the CPU ray caster against GL
+# (tools/bench_caster.sh), written to bench/out/ as CSV and Markdown, and
+# plotted with gnuplot.
 #
 #   sh tools/bench.sh [BUILD_DIR]        QUICK=1: fewer rows (a smoke run)
 set -eu
@@ -50,6 +51,14 @@ md "$out/pixels.csv" > "$out/pixels.md"
 echo "== cold first frames, whole process: caches empty, and off"
 sh tools/bench_cold.sh "$build" > "$out/cold.csv"
 md "$out/cold.csv" | tee "$out/cold.md"
+
+echo "== whole processes: the CPU ray caster against GL, one frame with antialiasing"
+if [ "${QUICK:-0}" = 1 ]; then
+    sh tools/bench_caster.sh "$build" 128 1 > "$out/caster.csv"
+else
+    sh tools/bench_caster.sh "$build" 512 5 > "$out/caster.csv"
+fi
+md "$out/caster.csv" | tee "$out/caster.md"
 
 if command -v gnuplot > /dev/null; then
     gnuplot -e "out='$out'" tools/bench_plots.gp

@@ -40,12 +40,15 @@ static const char usage[] =
     "      --turn DEG          the picture (every frame) turned by DEG\n"
     "  -b, --backend NAME      auto (default), egl, egl-device,\n"
     "                          egl-surfaceless, osmesa, cpu (the double-\n"
-    "                          precision reference renderer, no GL needed)\n"
+    "                          precision reference renderer, no GL needed),\n"
     "                          exact (certified in ball arithmetic on\n"
-    "                          the CPU, slow; no GL needed) or cpu-fast\n"
+    "                          the CPU, slow; no GL needed), cpu-fast\n"
     "                          (the GL path's ray casting on the CPU's\n"
-    "                          cores in double, no GL needed; quicker\n"
-    "                          than llvmpipe below degree 12 or so)\n"
+    "                          cores in double, no GL needed) or gl (the\n"
+    "                          first GL back end that starts: EGL device,\n"
+    "                          EGL surfaceless, OSMesa); auto takes\n"
+    "                          cpu-fast on a machine without a GPU up to\n"
+    "                          degree 12 and 600,000 pixels, else gl\n"
     "      --precision P       auto (default: float, and the pixels float\n"
     "                          cannot be sure of traced again in double),\n"
     "                          float (alone) or double (the same with\n"
@@ -109,15 +112,15 @@ typedef struct options {
 /* The program's own options; 0 or an exit status. */
 static int own_option(int c, options *o)
 {
-    enum { CPU = 5, EXACT = 6, CASTER = 7 };
-    static const char *const backends[] = {"auto", "egl", "egl-device",
+    enum { CPU = 5, EXACT = 6, CASTER = 7, GL = 8 };
+    static const char *const backends[] = {"auto",   "egl",      "egl-device",
                                            "egl-surfaceless", "osmesa", "cpu",
-                                           "exact", "cpu-fast"};
+                                           "exact", "cpu-fast", "gl"};
     int v = 0, r;
     switch (c) {
     case 'o': o->output = optarg; return 0;
     case 'b':
-        if ((r = cli_parse_choice("--backend", optarg, backends, 8, &v)))
+        if ((r = cli_parse_choice("--backend", optarg, backends, 9, &v)))
             return r;
         o->cpu = v == CPU;
         o->exact = v == EXACT;
