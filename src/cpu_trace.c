@@ -15,6 +15,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -103,18 +104,23 @@ static double min_abs(int n, const double *c)
     return m;
 }
 
-/* Binomial coefficients C(d, k), d <= AS_MAX_DEGREE (exact in double). */
+/* Binomial coefficients C(d, k), d <= AS_MAX_DEGREE (exact in double),
+ * filled once (binom_init) before any frame's rays read them. */
 static double binom[NMAX][NMAX];
+static pthread_once_t binom_once = PTHREAD_ONCE_INIT;
 
-static void binom_init(void)
+static void binom_fill(void)
 {
-    if (binom[0][0] == 1)
-        return;
     for (int d = 0; d < NMAX; d++) {
         binom[d][0] = binom[d][d] = 1;
         for (int k = 1; k < d; k++)
             binom[d][k] = binom[d - 1][k - 1] + binom[d - 1][k];
     }
+}
+
+static void binom_init(void)
+{
+    pthread_once(&binom_once, binom_fill);
 }
 
 /* B_k^d(t) = C(d, k) t^k (1-t)^(d-k), k = 0..d, from the powers: O(d)
@@ -985,20 +991,36 @@ static void aa_body(void *arg, int worker, size_t begin, size_t end)
     }
 }
 
+/* Rows begin..end-1: unc[pixel] = 1 where the pixel is a silhouette's
+ * (is_edge) in an active tile, else 0. */
+static void edge_rows(void *arg, int worker, size_t begin, size_t end)
+{
+    const frame_in *F = arg;
+    const as_plan *pl = F->pl;
+    int W = F->fr->width;
+    (void)worker;
+    for (size_t q = begin; q < end; q++)
+        for (int p = 0; p < W; p++)
+            F->unc[q * W + p] =
+                pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw] >= 0 &&
+                is_edge(F, p, (int)q);
+}
+
 static as_status antialias(as_cpu_renderer *r, const frame_in *F,
                            as_render_stats *stats)
 {
-    const as_plan *pl = F->pl;
     int W = F->fr->width, H = F->fr->height;
     size_t ne = 0;
     if (!as__grow((void **)&r->edges, &r->edges_cap,
                   (size_t)W * H * sizeof *r->edges))
         return as__fail(AS_ERR_NOMEM, "out of memory for the silhouette");
+    /* the edges found on the pool (into unc: its doubts are settled),
+     * then listed in pixel order */
+    as__pool_run(r->pool, &(as__pool_loop){.n = (size_t)H, .chunk = ROW_CHUNK,
+                                           .body = edge_rows, .arg = (void *)F});
     for (int q = 0; q < H; q++)
         for (int p = 0; p < W; p++)
-            if (pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw] >=
-                    0 &&
-                is_edge(F, p, q))
+            if (F->unc[(size_t)q * W + p])
                 r->edges[ne++] = (uint32_t)p | (uint32_t)q << 16;
     stats->aa_pixels = (int)ne;
     if (ne == 0)
