@@ -2,9 +2,10 @@
  * compile step, and for scenes of low degree a tiny reference render
  * (direct path, both root finders) and the GL renderer's frame plan
  * (src/plan.c: octree, tiles, slabs, column tables; also a draft
- * frame's, with its coarse octree), so the camera
- * fit, the clip intervals, the planning and the root finder see the
- * fuzzed numbers too. */
+ * frame's, with its coarse octree) and the CPU ray caster's whole frame
+ * (src/cpu_trace.c: plan, rays, the re-trace of its doubts,
+ * antialiasing), so the camera fit, the clip intervals, the planning and
+ * the root finders see the fuzzed numbers too. */
 #include "internal.h"
 
 #include <stdint.h>
@@ -44,6 +45,15 @@ static void render(const as_scene *s)
     po = (as_plan_opts){.draft = 1};
     (void)as__plan_frame(&plan, s->eq, &fr, &s->clip, &po);
     as__plan_free(&plan);
+    /* the CPU ray caster, on this thread */
+    as_cpu_renderer *cr;
+    if (as_cpu_renderer_create(&cr) == AS_OK) {
+        uint8_t rgba[4 * 4 * W * H];
+        float d2[4 * W * H];
+        as_render_opts ro = {.threads = 1};
+        (void)as_cpu_renderer_draw(cr, s, 2 * W, 2 * H, &ro, rgba, d2, NULL);
+        as_cpu_renderer_destroy(cr);
+    }
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
