@@ -239,39 +239,16 @@ static void test_aa_samples(void **state)
     as_render_opts o = {.no_antialias = 1};
     draw(r, &s, W, W, &o, plain, NULL, NULL);
     draw(r, &s, BIG, BIG, &o, sup, NULL, NULL);
-    int changed = 0, close = 0;
-    double err_aa = 0, err_plain = 0;
-    for (int q = 1; q < W - 1; q++)
-        for (int p = 1; p < W - 1; p++) {
-            const uint8_t *a = aa + 4 * (q * W + p), *c = plain + 4 * (q * W + p);
-            int moved = 0;
-            double worst = 0;
-            for (int k = 0; k < 3; k++)
-                moved |= a[k] != c[k];
-            if (!moved)
-                continue;
-            for (int k = 0; k < 3; k++) {
-                int sum = 0;
-                for (int j = 0; j < 4; j++) {
-                    int x = 2 * p + (j & 1), y = 2 * q + (j >> 1);
-                    sum += sup[4 * ((size_t)y * BIG + x) + k];
-                }
-                double want = sum / 4.0;
-                worst = fmax(worst, fabs(a[k] - want));
-                err_aa += fabs(a[k] - want);
-                err_plain += fabs(c[k] - want);
-            }
-            changed++;
-            close += worst <= 16;
-        }
+    tu_aa_check c;
+    tu_aa_vs_supersampled(W, aa, plain, sup, 0, 16, &c);
     printf("    %d slabs, %d pixels antialiased: %d changed, %d within 16 "
            "of the supersampled mean; mean error %.2f (without the pass "
-           "%.2f)\n", st.slabs, st.aa_pixels, changed, close,
-           err_aa / (3.0 * changed), err_plain / (3.0 * changed));
+           "%.2f)\n", st.slabs, st.aa_pixels, c.changed, c.close, c.err_aa,
+           c.err_plain);
     assert_true(st.slabs > 1);
-    assert_true(changed > W && changed <= st.aa_pixels);
-    assert_true(close >= 0.6 * changed);
-    assert_true(err_aa < 0.5 * err_plain);
+    assert_true(c.changed > W && c.changed <= st.aa_pixels);
+    assert_true(c.close >= 0.6 * c.changed);
+    assert_true(c.err_aa < 0.5 * c.err_plain);
     as_scene_free(&s);
     as_cpu_renderer_destroy(r);
 }

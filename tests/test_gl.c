@@ -946,39 +946,15 @@ static void test_aa_samples(void **state)
     o.no_antialias = 1;
     render(r, &s, &o, w, w, plain, NULL);
     render(r, &s, &o, big, big, sup, NULL);
-    int changed = 0, close = 0;
-    double err_aa = 0, err_plain = 0;
-    for (int q = 1; q < w - 1; q++)
-        for (int p = 1; p < w - 1; p++) {
-            const uint8_t *a = aa + 4 * (q * w + p), *c = plain + 4 * (q * w + p);
-            int moved = 0;
-            double worst = 0;
-            for (int k = 0; k < 3; k++)
-                moved |= abs(a[k] - c[k]) > GOLDEN_TOL;
-            if (!moved)
-                continue;
-            for (int k = 0; k < 3; k++) {
-                int sum = 0;
-                for (int j = 0; j < 4; j++) {
-                    int x = 2 * p + (j & 1), y = 2 * q + (j >> 1);
-                    sum += sup[4 * ((size_t)y * big + x) + k];
-                }
-                double want = sum / 4.0;
-                worst = fmax(worst, fabs(a[k] - want));
-                err_aa += fabs(a[k] - want);
-                err_plain += fabs(c[k] - want);
-            }
-            changed++;
-            close += worst <= 2 * GOLDEN_TOL;
-        }
+    tu_aa_check c;
+    tu_aa_vs_supersampled(w, aa, plain, sup, GOLDEN_TOL, 2 * GOLDEN_TOL, &c);
     printf("    %d slabs: %d pixels changed by the pass, %d within %d of the "
            "supersampled mean; mean error %.2f (without the pass %.2f)\n",
-           slabs, changed, close, 2 * GOLDEN_TOL, err_aa / (3.0 * changed),
-           err_plain / (3.0 * changed));
+           slabs, c.changed, c.close, 2 * GOLDEN_TOL, c.err_aa, c.err_plain);
     assert_true(slabs > 1);
-    assert_true(changed > w);
-    assert_true(close >= 0.6 * changed);
-    assert_true(err_aa < 0.5 * err_plain);
+    assert_true(c.changed > w);
+    assert_true(c.close >= 0.6 * c.changed);
+    assert_true(c.err_aa < 0.5 * c.err_plain);
     free(aa);
     free(plain);
     free(sup);

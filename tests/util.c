@@ -74,3 +74,40 @@ int tu_gl_exit(int failed)
     }
     return failed;
 }
+
+void tu_aa_vs_supersampled(int w, const uint8_t *aa, const uint8_t *plain,
+                           const uint8_t *sup, int moved, double near,
+                           tu_aa_check *out)
+{
+    int big = 2 * w;
+    double err_aa = 0, err_plain = 0;
+    *out = (tu_aa_check){0, 0, 0, 0};
+    for (int q = 1; q < w - 1; q++)
+        for (int p = 1; p < w - 1; p++) {
+            const uint8_t *a = aa + 4 * ((size_t)q * w + p);
+            const uint8_t *c = plain + 4 * ((size_t)q * w + p);
+            int changed = 0;
+            double worst = 0;
+            for (int k = 0; k < 3; k++)
+                changed |= abs(a[k] - c[k]) > moved;
+            if (!changed)
+                continue;
+            for (int k = 0; k < 3; k++) {
+                int sum = 0;
+                for (int j = 0; j < 4; j++) {
+                    int x = 2 * p + (j & 1), y = 2 * q + (j >> 1);
+                    sum += sup[4 * ((size_t)y * big + x) + k];
+                }
+                double want = sum / 4.0;
+                worst = fmax(worst, fabs(a[k] - want));
+                err_aa += fabs(a[k] - want);
+                err_plain += fabs(c[k] - want);
+            }
+            out->changed++;
+            out->close += worst <= near;
+        }
+    if (out->changed) {
+        out->err_aa = err_aa / (3.0 * out->changed);
+        out->err_plain = err_plain / (3.0 * out->changed);
+    }
+}

@@ -40,6 +40,21 @@ void tu_load_surface(as_scene *s, const char *name);
                      (tol) * tu_s_);                                          \
     } while (0)
 
+/* An antialiased picture aa (w x w, RGBA, rows from the bottom) against
+ * the same without the pass (plain) and one of twice the side without it
+ * (sup, whose four pixels of each pixel are its samples' rays): over the
+ * inner pixels the pass moved by more than `moved` in some channel, how
+ * many (changed), how many of them lie within `near` of the mean of their
+ * four in sup in every channel (close), and the mean per-channel error
+ * of aa and of plain there. */
+typedef struct tu_aa_check {
+    int changed, close;
+    double err_aa, err_plain;
+} tu_aa_check;
+void tu_aa_vs_supersampled(int w, const uint8_t *aa, const uint8_t *plain,
+                           const uint8_t *sup, int moved, double near,
+                           tu_aa_check *out);
+
 /* GL tests on a machine without a GL back end: TU_NEEDS_GL() first in a
  * test skips it (counted as skipped by cmocka) when no back end starts
  * (probed once, with AS_BACKEND_AUTO), and tu_gl_exit turns the result of
