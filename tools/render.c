@@ -564,7 +564,17 @@ static int render_caster(const options *o, const as_scene *s, image *img)
                                                                : EXIT_RENDER,
                         "%s", as_error_message());
     if (o->stats)
-        print_stats("cpu-fast", "the CPU's cores, double", &st);
+        fprintf(stderr, "backend cpu-fast (the CPU ray caster, double)\n"
+                "set-up %.2f ms, tracing %.2f ms; octree %d cells; tiles "
+                "%d of %d active, %d slabs each (%d empty, %d split); max "
+                "|g| %.3g, interpolation error %.2g; %d pixels uncertain, "
+                "%d traced again from f (%d in balls, %.1f ms); %d pixels "
+                "antialiased\n",
+                st.t_setup_ms, st.t_gpu_ms, st.octree_cells, st.tiles_active,
+                st.tiles_total, st.slabs, st.slabs_empty, st.slabs_split,
+                st.vff_max_coef, st.vff_max_err, st.uncertain_pixels,
+                st.retraced_pixels, st.ball_pixels, st.t_retrace_ms,
+                st.aa_pixels);
     return 0;
 }
 
