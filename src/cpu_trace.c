@@ -82,6 +82,18 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r);
 }
 
+/* The smaller and larger of two finite numbers: comparisons, where fmin
+ * and fmax are calls in this build (for their NaN rules). */
+static inline double dmin(double a, double b)
+{
+    return b < a ? b : a;
+}
+
+static inline double dmax(double a, double b)
+{
+    return b > a ? b : a;
+}
+
 /* ---- Bernstein helpers on n = d + 1 coefficients ---- */
 
 static int sign_change(int n, const double *c)
@@ -99,7 +111,7 @@ static double min_abs(int n, const double *c)
     double m = fabs(c[0]);
     for (int k = 1; k < n; k++) {
         double a = fabs(c[k]);
-        m = a < m ? a : m; /* a comparison: fmin is a call here */
+        m = dmin(m, a);
     }
     return m;
 }
@@ -445,7 +457,7 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
     for (int it = 0; it < LEAN_STEPS; it++) {
         double xl;
         if (!polygon_zero(d, cc, &xl)) {
-            cv->floor = fmin(cv->floor, min_abs(d + 1, cc));
+            cv->floor = dmin(cv->floor, min_abs(d + 1, cc));
             cv->upto = b;
             if (sp == 0)
                 return 0;
@@ -474,7 +486,7 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
             b = x;
             memcpy(cc, l, (size_t)(d + 1) * sizeof *cc);
         } else {
-            cv->floor = fmin(cv->floor, min_abs(d + 1, l));
+            cv->floor = dmin(cv->floor, min_abs(d + 1, l));
             cv->upto = a = x;
         }
     }
@@ -491,7 +503,7 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
 static int near_root(int d, const double *c, double x0, double *root,
                      lean_cover *cv)
 {
-    double q = fmax(x0 - NEAR_WINDOW, 0), r = fmin(x0 + NEAR_WINDOW, 1);
+    double q = dmax(x0 - NEAR_WINDOW, 0), r = dmin(x0 + NEAR_WINDOW, 1);
     double l[NMAX], m[NMAX], rest[NMAX];
     memcpy(rest, c, (size_t)(d + 1) * sizeof *c);
     if (q > 0) {
@@ -527,7 +539,7 @@ static as_root_result find_root(const frame_in *F, const double *cr,
             return AS_ROOT_NONE;
         double scale = 0;
         for (int k = 0; k <= d; k++)
-            scale = fmax(scale, fabs(cr[k]));
+            scale = dmax(scale, fabs(cr[k]));
         if (r > 0 && fabs(eval(d, cr, *t)) <=
                          scale * (8.0 * d * (ROOT_TOL + 1e-15) +
                                   64.0 * d * 2.220446049250313e-16))
@@ -739,7 +751,7 @@ static double slab_root(const frame_in *F, const double *c, double ta,
     restrict_to(d, c, ta, tb, S->cr);
     S->crmax = 0;
     for (int k = 0; k <= d; k++)
-        S->crmax = fmax(S->crmax, fabs(S->cr[k]));
+        S->crmax = dmax(S->crmax, fabs(S->cr[k]));
     as_root_result res =
         find_root(F, S->cr, hint < 0 ? -1 : (hint - ta) / (tb - ta), &t,
                   &S->cover);
@@ -760,8 +772,8 @@ static int slab_interval(const float *sl, double a, double b, double *ta,
                          double *tb)
 {
     double span = sl[5] - sl[4];
-    *ta = fmax(0, (a - sl[4]) / span);
-    *tb = fmin(1, (b - sl[4]) / span);
+    *ta = dmax(0, (a - sl[4]) / span);
+    *tb = dmin(1, (b - sl[4]) / span);
     return *tb > *ta;
 }
 
@@ -775,8 +787,8 @@ static int ray_interval(const frame_in *F, int p, int q, const double n[3],
         return 0;
     const double *wr = F->block_w + 2 * ((size_t)(q / BLOCK) * F->bx +
                                          p / BLOCK);
-    *a = fmax(*a, wr[0]);
-    *b = fmin(*b, wr[1]);
+    *a = dmax(*a, wr[0]);
+    *b = dmin(*b, wr[1]);
     return *b > *a;
 }
 
