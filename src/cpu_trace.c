@@ -1169,13 +1169,15 @@ static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
 /* The octree's levels at most: fewer than the GL renderer's, whose
  * pixels cost as much for a miss as for a hit (SIMD groups in lock-step);
  * here a miss beside the surface costs a fraction of a hit, and the
- * octree's set-up is not hidden behind a GL context's start. Whole
- * processes at 512^2 on 2 cores (docs/DESIGN.md, "The CPU ray caster"):
- * the Barth sextic 0.97x with 5 levels instead of 6, degree 7-12 0.84-0.95x
- * with 4 instead of 5; Chmutov 16 gained nothing from 4. */
+ * octree's set-up (from degree 7 a Bernstein form from f per cell) is not
+ * hidden behind a GL context's start. Whole processes on 2 cores
+ * (docs/DESIGN.md, "The CPU ray caster"): the Barth sextic 0.97x with 5
+ * levels instead of 6 (4: 1.02x); from degree 7, 3 levels against 4:
+ * 0.81-1.01x (decic, Chmutov 8 and 12, Endrass, Sarti), and against 5 at
+ * degree 16 0.89x. */
 static int caster_levels(int d)
 {
-    return d <= 6 ? 5 : d <= 12 ? 4 : 0;
+    return d <= 6 ? 5 : 3;
 }
 
 as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,

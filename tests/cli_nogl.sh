@@ -58,9 +58,9 @@ if ! ls /dev/dri/renderD* /dev/nvidia0 >/dev/null 2>&1; then
         bad "the default back end without GL failed: $(tail -n 2 "$tmp/out")"
     grep -q '^backend cpu-fast' "$tmp/out" ||
         bad "the default back end without a GPU is not cpu-fast: $(head -n 1 "$tmp/out")"
-    nogl "$build/algsurf-render" surfaces/chmutov16.surf -s 64x48 \
-        -o "$tmp/auto16.png" >"$tmp/out" 2>&1 &&
-        bad "degree 16 without GL did not ask for GL (the caster's limit is 12)"
+    nogl "$build/algsurf-render" surfaces/chmutov20.surf -s 64x48 \
+        -o "$tmp/auto20.png" >"$tmp/out" 2>&1 &&
+        bad "degree 20 without GL did not ask for GL (the caster's limit is 16)"
 else
     echo "cli_nogl: this machine shows a GPU: the default back end's choice without one was not checked"
 fi

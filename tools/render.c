@@ -48,7 +48,7 @@ static const char usage[] =
     "                          first GL back end that starts: EGL device,\n"
     "                          EGL surfaceless, OSMesa); auto takes\n"
     "                          cpu-fast on a machine without a GPU up to\n"
-    "                          degree 12 and 800,000 pixels, else gl\n"
+    "                          degree 16 and 800,000 pixels, else gl\n"
     "      --precision P       auto (default: float, and the pixels float\n"
     "                          cannot be sure of traced again in double),\n"
     "                          float (alone) or double (the same with\n"
@@ -467,11 +467,12 @@ static int gpu_present(void)
 
 /* Up to this degree and pixel count, a single frame's whole process is
  * quicker with the CPU ray caster than with llvmpipe (its GL context
- * costs ~50 ms; per frame the two are about even): with antialiasing on
- * 2 cores 0.50-0.82x from degree 2 to 12 at 512^2, 0.81-0.96x at 800^2,
- * 0.94-1.04x at 1024^2, 1.02x at degree 16 and 512^2 (docs/DESIGN.md,
- * "The CPU ray caster"). */
-#define CASTER_MAX_DEGREE 12
+ * costs ~50 ms; per frame the two are about even), and a first picture
+ * with empty caches far quicker (no shaders to compile): with
+ * antialiasing on 2 cores 0.53-0.84x from degree 2 to 16 at 512^2,
+ * 0.81-0.96x at 800^2, 0.94-1.04x at 1024^2, 0.95x at degree 20 and
+ * 512^2 (docs/DESIGN.md, "The CPU ray caster"). */
+#define CASTER_MAX_DEGREE 16
 #define CASTER_MAX_PIXELS 800000
 
 /* --backend auto (or none given): the CPU ray caster for a scene whose
