@@ -47,8 +47,9 @@ struct as_cpu_renderer {
     uint32_t *list;     /* uncertain pixels, then their patches          */
     uint32_t *edges;    /* silhouette pixels (x | y << 16)               */
     float *samples;     /* 4 RGBA samples per silhouette pixel           */
+    float *depth;       /* the frame's depth where the caller wants none */
     size_t blocks_cap, block_w_cap, unc_cap, list_cap, edges_cap,
-        samples_cap;
+        samples_cap, depth_cap;
 };
 
 static double now_ms(void)
@@ -79,6 +80,7 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r->list);
     free(r->edges);
     free(r->samples);
+    free(r->depth);
     free(r);
 }
 
@@ -959,8 +961,8 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
             continue;
         ray r;
         int col = p - (int)sl[6];
-        double bv[NMAX], dbv[NMAX];
-        basis_d(F->d, (py - sl[2]) / (sl[3] - sl[2]), bv, dbv);
+        double v = (py - sl[2]) / (sl[3] - sl[2]), bv[NMAX], dbv[NMAX];
+        basis(F->d, v, bv);
         ray_poly(F, first + s, col, bv, &r);
         ray_du(F, first + s, col, ox / (sl[1] - sl[0]), &r);
         if (!sign_change(F->n, r.c))
@@ -976,6 +978,7 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
             !(t >= 0 && t <= 1))
             continue;
         t = ta + t * (tb - ta);
+        basis_d(F->d, v, bv, dbv); /* its derivative, for the normal */
         ray_dv(F, first + s, col, dbv, &r);
         if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
             memcpy(out, rgb, sizeof rgb);
@@ -1198,9 +1201,10 @@ as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
     if (st != AS_OK || (st = as_frustum_fit(&scene->camera, &scene->clip,
                                             width, height, &fr)) != AS_OK)
         return st;
-    float *own = NULL;
-    if (!depth && !(depth = own = malloc((size_t)width * height *
-                                         sizeof *depth)))
+    /* the caller's depth buffer, or the renderer's own (kept for the
+     * next frame) */
+    if (!depth && !(depth = as__grow((void **)&r->depth, &r->depth_cap,
+                                     (size_t)width * height * sizeof *depth)))
         return as__fail(AS_ERR_NOMEM, "out of memory for a %dx%d frame",
                         width, height);
     ensure_pool(r, o.threads);
@@ -1219,7 +1223,6 @@ as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
         stats.t_setup_ms = setup;
         st = draw_planned(r, scene, &fr, &o, rgba, depth, &stats);
     }
-    free(own);
     if (stats_out)
         *stats_out = stats;
     return st;
