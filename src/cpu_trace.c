@@ -37,6 +37,8 @@
 #define AA_CONTRAST (4.0 / 255.0)
 
 #define NMAX (AS_MAX_DEGREE + 1)
+/* NMAX rounded up to a multiple of 4: a column table's padded row. */
+#define NPAD ((NMAX + 3) / 4 * 4)
 
 struct as_cpu_renderer {
     as_plan plan;
@@ -495,13 +497,32 @@ static int lean_root(int d, const double *c, double *root, lean_cover *cv)
     return -1;
 }
 
+/* lean_root on the piece p of some c that covers [a, b] of c's [0, 1]:
+ * its root and what it proved mapped back to c's t, and the cover joined
+ * to *cv (which holds [0, a]). */
+static int lean_root_on(int d, const double *p, double a, double b,
+                        double *root, lean_cover *cv)
+{
+    lean_cover pc;
+    int r = lean_root(d, p, root, &pc);
+    if (r > 0)
+        *root = a + *root * (b - a);
+    if (r >= 0 && pc.upto > 0) {
+        cv->floor = dmin(cv->floor, pc.floor);
+        cv->upto = a + pc.upto * (b - a);
+    }
+    return r;
+}
+
 /* The first root of c on [0, 1] next to x0, the root of the ray beside
- * it (the pixel to the left, in the same slab): [0, x0 - w] must hold no
- * sign change of the polygon and [x0 - w, x0 + w] exactly one root
- * (one_root), which Newton's iteration then finds from x0. 1 and the
- * root, or 0 where the neighbour's root does not carry over (the caller
- * searches as usual). Two subdivisions and a few O(d) steps, where the
- * search from scratch takes about five subdivisions. */
+ * it (the pixel to the left or above, in the same slab): where [0, x0 -
+ * w] has a polygon of one sign and [x0 - w, x0 + w] exactly one root
+ * (one_root), Newton's iteration finds it from x0 in a few O(d) steps;
+ * where either fails, lean_root searches only the part not yet ruled
+ * out: [0, x0 - w] first if its polygon changes sign, then [x0 - w, 1].
+ * 1 and the root, 0 for none, -1 where lean_root gave up. Two
+ * subdivisions and a few O(d) steps, where the search from scratch takes
+ * about five subdivisions. */
 static int near_root(int d, const double *c, double x0, double *root,
                      lean_cover *cv)
 {
@@ -510,16 +531,21 @@ static int near_root(int d, const double *c, double x0, double *root,
     memcpy(rest, c, (size_t)(d + 1) * sizeof *c);
     if (q > 0) {
         split(d, rest, q, l);
-        if (polygon_changes(d, l))
-            return 0;
-        cv->floor = min_abs(d + 1, l);
-        cv->upto = q;
+        if (polygon_changes(d, l)) {
+            int found = lean_root_on(d, l, 0, q, root, cv);
+            if (found != 0)
+                return found;
+            cv->upto = q; /* no root on [0, q]: its cover reached q */
+        } else {
+            cv->floor = min_abs(d + 1, l);
+            cv->upto = q;
+        }
     }
     memcpy(m, rest, (size_t)(d + 1) * sizeof *m);
     if (r < 1)
         keep_left(d, m, (r - q) / (1 - q));
     if (!one_root(d, m))
-        return 0;
+        return lean_root_on(d, rest, q, 1, root, cv);
     *root = q + newton_root(d, m, (x0 - q) / (r - q), ROOT_TOL / (r - q)) *
                     (r - q);
     return 1;
@@ -534,9 +560,8 @@ static as_root_result find_root(const frame_in *F, const double *cr,
     cv->floor = HUGE_VAL;
     cv->upto = 0;
     if (F->ro.method == AS_ROOT_BEZIER) {
-        int r = x0 > 0 && x0 < 1 ? near_root(d, cr, x0, t, cv) : 0;
-        if (r == 0)
-            r = lean_root(d, cr, t, cv);
+        int r = x0 > 0 && x0 < 1 ? near_root(d, cr, x0, t, cv)
+                                 : lean_root(d, cr, t, cv);
         if (r == 0)
             return AS_ROOT_NONE;
         double scale = 0;
@@ -562,9 +587,10 @@ typedef struct search {
 } search;
 
 /* The rounding of the pieces lean_root subdivides, relative to their
- * polynomial's largest coefficient: LEAN_STEPS subdivisions and one
- * restriction, d + 1 roundings of convex combinations each, doubled. */
-#define LEAN_ROUND(d) (4.0 * (LEAN_STEPS + 2) * ((d) + 1) * DBL_EPSILON)
+ * polynomial's largest coefficient: LEAN_STEPS subdivisions, near_root's
+ * split and two restrictions, d + 1 roundings of convex combinations
+ * each, doubled. */
+#define LEAN_ROUND(d) (4.0 * (LEAN_STEPS + 5) * ((d) + 1) * DBL_EPSILON)
 
 /* trace.glsl's ray_uncertain: whether the answer t (slab t, -1 for a
  * miss) of c on [ta, tb] may be wrong within the bound e. Its last test,
@@ -607,7 +633,7 @@ static int ray_uncertain(int d, const double *c, const search *S, double ta,
  * c (in the slab's t) and the v basis; with ray_derivs cv = dc/dv and
  * cu = dc/du too. */
 typedef struct ray {
-    double c[NMAX], cv[NMAX], cu[NMAX];
+    double c[NPAD], cv[NPAD], cu[NPAD]; /* room for a padded row */
     const double *bv; /* the v basis it was formed with */
 } ray;
 
@@ -617,21 +643,34 @@ static const double *column(const frame_in *F, const double *table,
     return table + slot * F->per_cols + (size_t)col * F->n * F->rl;
 }
 
+/* out_k = sum_j bv_j T[j][k], k < rl (a row's padded length, a multiple
+ * of 4; the padding is zero), for j < n: a column table contracted with
+ * a v basis. Four at a time for the compiler's straight-line vectorizer
+ * (the sums in the order of one k at a time: the same bits). */
+static void contract(int n, int rl, const double *restrict bv,
+                     const double *restrict T, double *restrict out)
+{
+    for (int k = 0; k < rl; k++)
+        out[k] = bv[0] * T[k];
+    for (int j = 1; j < n; j++) {
+        const double *row = T + (size_t)j * rl;
+        double b = bv[j];
+        for (int k = 0; k < rl; k += 4) {
+            out[k] += b * row[k];
+            out[k + 1] += b * row[k + 1];
+            out[k + 2] += b * row[k + 2];
+            out[k + 3] += b * row[k + 3];
+        }
+    }
+}
+
 /* c_k = sum_j B_j(v) H[col][j][k], bv the v basis B_j(v): what every
  * ray needs. */
 static void ray_poly(const frame_in *F, int slot, int col, const double *bv,
                      ray *r)
 {
-    int n = F->n, rl = F->rl;
-    const double *H = column(F, F->h, slot, col);
     r->bv = bv;
-    for (int k = 0; k < n; k++)
-        r->c[k] = bv[0] * H[k];
-    for (int j = 1; j < n; j++) {
-        const double *row = H + (size_t)j * rl;
-        for (int k = 0; k < n; k++)
-            r->c[k] += bv[j] * row[k];
-    }
+    contract(F->n, F->rl, bv, column(F, F->h, slot, col), r->c);
 }
 
 /* cu of ray_poly's ray (its normal needs it); du moves the ray right of
@@ -639,16 +678,8 @@ static void ray_poly(const frame_in *F, int slot, int col, const double *bv,
  * aa.comp.glsl's samples): c gains du cu. */
 static void ray_du(const frame_in *F, int slot, int col, double du, ray *r)
 {
-    int n = F->n, rl = F->rl;
-    const double *HU = column(F, F->hu, slot, col);
-    for (int k = 0; k < n; k++)
-        r->cu[k] = r->bv[0] * HU[k];
-    for (int j = 1; j < n; j++) {
-        const double *row = HU + (size_t)j * rl;
-        for (int k = 0; k < n; k++)
-            r->cu[k] += r->bv[j] * row[k];
-    }
-    for (int k = 0; du != 0 && k < n; k++)
+    contract(F->n, F->rl, r->bv, column(F, F->hu, slot, col), r->cu);
+    for (int k = 0; du != 0 && k < F->n; k++)
         r->c[k] += du * r->cu[k];
 }
 
@@ -657,15 +688,7 @@ static void ray_du(const frame_in *F, int slot, int col, double du, ray *r)
 static void ray_dv(const frame_in *F, int slot, int col, const double *dbv,
                    ray *r)
 {
-    int n = F->n, rl = F->rl;
-    const double *H = column(F, F->h, slot, col);
-    for (int k = 0; k < n; k++)
-        r->cv[k] = dbv[0] * H[k];
-    for (int j = 1; j < n; j++) {
-        const double *row = H + (size_t)j * rl;
-        for (int k = 0; k < n; k++)
-            r->cv[k] += dbv[j] * row[k];
-    }
+    contract(F->n, F->rl, dbv, column(F, F->h, slot, col), r->cv);
 }
 
 /* The unit normal at slab t of the ray through (px, py) from dg = (dg/du,
@@ -835,9 +858,23 @@ static const double *row_dbasis(const frame_in *F, hint *h, int k,
     return h->dbv[k];
 }
 
+/* Where a search in slab sl starts: the hit of the pixel to the left
+ * where it lies in this slab (slot), else the hit above at depth up (w,
+ * negative for none) where it lies in sl, else -1 (slab t). */
+static double start_hint(const hint *h, int slot, const float *sl, float up)
+{
+    if (h->slot == slot)
+        return h->t;
+    if (!(up >= 0))
+        return -1;
+    double t = (up - sl[4]) / (sl[5] - sl[4]);
+    return t >= 0 && t <= 1 ? t : -1;
+}
+
 /* Trace pixel (p, q) as the ray pass does: colour, depth and its doubt;
- * h: the hit of the pixel left of it, replaced by this one's. */
-static void trace_pixel(const frame_in *F, int p, int q, hint *h)
+ * h: the hit of the pixel left of it, replaced by this one's; up: the
+ * depth of the pixel above where this worker traced it, else negative. */
+static void trace_pixel(const frame_in *F, int p, int q, hint *h, float up)
 {
     const as_plan *pl = F->pl;
     size_t idx = (size_t)q * F->fr->width + p;
@@ -862,7 +899,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h)
             if (!sign_change(F->n, r.c) && !(min_abs(F->n, r.c) < e))
                 continue; /* a certain miss in this slab */
             double t = slab_root(F, r.c, ta, tb,
-                                 h->slot == first + k ? h->t : -1, &S);
+                                 start_hint(h, first + k, sl, up), &S);
             if (!unc &&
                 ray_uncertain(F->d, r.c, &S, ta, tb, t, sl[5] - sl[4], e))
                 unc = 1 + k;
@@ -899,7 +936,10 @@ static void trace_rows(void *arg, int worker, size_t begin, size_t end)
         hint_reset(&h);
         for (int p = 0; p < W; p++) {
             if (F->blocks[(q / BLOCK) * F->bx + p / BLOCK]) {
-                trace_pixel(F, p, (int)q, &h);
+                /* the row above, where this chunk of rows has it (the
+                 * same for any thread count: chunks are fixed) */
+                float up = q > begin ? F->depth[(q - 1) * W + p] : -1;
+                trace_pixel(F, p, (int)q, &h, up);
                 continue;
             }
             h.slot = -1;
@@ -928,24 +968,43 @@ static int is_edge(const frame_in *F, int p, int q)
         size_t j = (size_t)y * W + x;
         float e = F->depth[j];
         int jump = (d >= 0) != (e >= 0) || (d >= 0 && fabsf(d - e) > AA_JUMP);
-        int differ = 0;
+        if (!jump) /* most pixels: the colours need not be compared */
+            continue;
         for (int c = 0; c < 3; c++)
-            differ |= abs(F->rgba[4 * idx + c] - F->rgba[4 * j + c]) >
-                      AA_CONTRAST * 255 + 1e-3;
-        if (jump && differ)
-            return 1;
+            if (abs(F->rgba[4 * idx + c] - F->rgba[4 * j + c]) >
+                AA_CONTRAST * 255 + 1e-3)
+                return 1;
     }
     return 0;
 }
 
-/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q): RGBA, alpha 1 on a hit. */
+/* What the two samples of one row of a pixel's 2x2 share, per slab
+ * once one of them needs it: the ray at the pixel's column centre (c, cu
+ * and the v basis; a sample adds its du cu) and, once one hits, the v
+ * basis's derivative. */
+typedef struct sample_row {
+    double py, v[AS_PLAN_MAX_SLABS];
+    int ready[AS_PLAN_MAX_SLABS], dready[AS_PLAN_MAX_SLABS];
+    double bv[AS_PLAN_MAX_SLABS][NMAX], dbv[AS_PLAN_MAX_SLABS][NMAX];
+    ray r[AS_PLAN_MAX_SLABS];
+} sample_row;
+
+static void sample_row_reset(sample_row *sr, double py, int slabs)
+{
+    sr->py = py;
+    for (int s = 0; s < slabs; s++)
+        sr->ready[s] = sr->dready[s] = 0;
+}
+
+/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q): RGBA, alpha 1 on a hit;
+ * sr: its row's shared rays (at py = q + oy). */
 static void trace_sample(const frame_in *F, int p, int q, int k,
-                         float out[4])
+                         sample_row *sr, float out[4])
 {
     const as_plan *pl = F->pl;
     int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
-    double ox = (k & 1) * 0.5 - 0.25, oy = (k >> 1) * 0.5 - 0.25;
-    double px = p + ox, py = q + oy, n[3], f[3], a, b;
+    double ox = (k & 1) * 0.5 - 0.25, px = p + ox, py = sr->py;
+    double n[3], f[3], a, b;
     double w = F->depth[(size_t)q * F->fr->width + p]; /* the pixel's hit */
     float rgb[3];
     for (int i = 0; i < 3; i++)
@@ -959,12 +1018,18 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
         double ta, tb, cr[NMAX], t;
         if (!slab_interval(sl, a, b, &ta, &tb))
             continue;
-        ray r;
         int col = p - (int)sl[6];
-        double v = (py - sl[2]) / (sl[3] - sl[2]), bv[NMAX], dbv[NMAX];
-        basis(F->d, v, bv);
-        ray_poly(F, first + s, col, bv, &r);
-        ray_du(F, first + s, col, ox / (sl[1] - sl[0]), &r);
+        if (!sr->ready[s]) {
+            sr->v[s] = (py - sl[2]) / (sl[3] - sl[2]);
+            basis(F->d, sr->v[s], sr->bv[s]);
+            ray_poly(F, first + s, col, sr->bv[s], &sr->r[s]);
+            ray_du(F, first + s, col, 0, &sr->r[s]);
+            sr->ready[s] = 1;
+        }
+        ray r = sr->r[s];
+        double du = ox / (sl[1] - sl[0]);
+        for (int i = 0; i < F->n; i++)
+            r.c[i] += du * r.cu[i];
         if (!sign_change(F->n, r.c))
             continue;
         restrict_to(F->d, r.c, ta, tb, cr);
@@ -978,8 +1043,11 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
             !(t >= 0 && t <= 1))
             continue;
         t = ta + t * (tb - ta);
-        basis_d(F->d, v, bv, dbv); /* its derivative, for the normal */
-        ray_dv(F, first + s, col, dbv, &r);
+        if (!sr->dready[s]) { /* the derivative, for the normal */
+            basis_d(F->d, sr->v[s], sr->bv[s], sr->dbv[s]);
+            sr->dready[s] = 1;
+        }
+        ray_dv(F, first + s, col, sr->dbv[s], &r);
         if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
             memcpy(out, rgb, sizeof rgb);
         else
@@ -995,14 +1063,22 @@ typedef struct aa_job {
     float *samples;
 } aa_job;
 
+/* The 2x2 samples of silhouette pixels begin..end-1, a row of two
+ * samples at a time. */
 static void aa_body(void *arg, int worker, size_t begin, size_t end)
 {
     const aa_job *j = arg;
+    sample_row sr;
     (void)worker;
     for (size_t i = begin; i < end; i++) {
-        uint32_t e = j->edges[i / 4];
-        trace_sample(j->F, (int)(e & 0xffffu), (int)(e >> 16), (int)(i & 3),
-                     j->samples + 4 * i);
+        uint32_t e = j->edges[i];
+        int p = (int)(e & 0xffffu), q = (int)(e >> 16);
+        for (int k = 0; k < 4; k++) {
+            if ((k & 1) == 0)
+                sample_row_reset(&sr, q + (k >> 1) * 0.5 - 0.25,
+                                 j->F->pl->slabs);
+            trace_sample(j->F, p, q, k, &sr, j->samples + 16 * i + 4 * k);
+        }
     }
 }
 
@@ -1045,7 +1121,7 @@ static as_status antialias(as_cpu_renderer *r, const frame_in *F,
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples",
                         4 * ne);
     aa_job j = {F, r->edges, r->samples};
-    as__pool_run(r->pool, &(as__pool_loop){.n = 4 * ne, .chunk = 64,
+    as__pool_run(r->pool, &(as__pool_loop){.n = ne, .chunk = 16,
                                            .body = aa_body, .arg = &j});
     for (size_t i = 0; i < ne; i++) {
         float acc[4] = {0, 0, 0, 0};

@@ -14,6 +14,8 @@
  */
 #include "internal.h"
 
+#include <assert.h>
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -662,6 +664,38 @@ static void set_real(void *p, size_t i, size_t real, double v)
         ((float *)p)[i] = (float)v;
 }
 
+/* One column of the tables in double: h[jk] = sum_i b_i g[i][jk] and hu
+ * with db, g's n rows of m reals each. Row by row, so that the inner
+ * loops run over contiguous reals (the sums in the order of the general
+ * loop below, the same bits): the Barth decic scene's column tables
+ * 147 -> 32 M instructions. */
+static void columns_double(int m, int n, const double *restrict b,
+                           const double *restrict db,
+                           const double *restrict g, double *restrict h,
+                           double *restrict hu)
+{
+    assert(m % 4 == 0); /* rows of as__plan_row_len reals */
+    for (int jk = 0; jk < m; jk++) {
+        h[jk] = 0 + b[0] * g[jk];
+        hu[jk] = 0 + db[0] * g[jk];
+    }
+    for (int i = 1; i < n; i++) {
+        const double *gi = g + (size_t)i * m;
+        double bi = b[i], dbi = db[i];
+        /* four at a time, for the compiler's straight-line vectorizer */
+        for (int jk = 0; jk < m; jk += 4) {
+            h[jk] += bi * gi[jk];
+            h[jk + 1] += bi * gi[jk + 1];
+            h[jk + 2] += bi * gi[jk + 2];
+            h[jk + 3] += bi * gi[jk + 3];
+            hu[jk] += dbi * gi[jk];
+            hu[jk + 1] += dbi * gi[jk + 1];
+            hu[jk + 2] += dbi * gi[jk + 2];
+            hu[jk + 3] += dbi * gi[jk + 3];
+        }
+    }
+}
+
 /* The column tables of one slot on the CPU, what pass 1 computes on the
  * GPU: H[col][j][k] = sum_i g_ijk B_i(u_col) and HU with B_i'(u_col), in
  * double, from the slot's coefficients g as uploaded. */
@@ -677,6 +711,12 @@ static void column_tables(int d, const void *g, double width, int tw,
         as_bern_basis(d - 1, u, bl);
         for (int i = 0; i <= d; i++)
             db[i] = d * ((i > 0 ? bl[i - 1] : 0) - (i < d ? bl[i] : 0));
+        if (real == sizeof(double)) {
+            columns_double(n * rl, n, b, db, g,
+                           (double *)h + (size_t)col * n * rl,
+                           (double *)hu + (size_t)col * n * rl);
+            continue;
+        }
         for (int jk = 0; jk < n * rl; jk++) {
             double sh = 0, su = 0;
             for (int i = 0; i < n; i++) {
