@@ -72,7 +72,7 @@ TEST_UTIL  := $(BUILD)/tests/util.o
 # The library and programs; the tests (which need cmocka) build under
 # `make test` / `make check`.
 all: $(LIB) $(PROGS)
-tests: $(TESTS) $(BUILD)/tests/imgcmp
+tests: $(TESTS) $(BUILD)/tests/imgcmp $(BUILD)/bench-sweep
 
 deps:
 	@sh tools/deps.sh

@@ -1,8 +1,10 @@
 #!/bin/sh
 # make bench: the frame-time table (algsurf-bench), a sweep over degree
-# and one over pixel count (bench-sweep, one process per row), cold first
-# frames (tools/bench_cold.sh), the CPU ray caster against GL
-# (tools/bench_caster.sh), written to bench/out/ as CSV and Markdown, and
+# and one over pixel count (bench-sweep, one process per row), the CPU ray
+# caster's frames (bench-sweep --cpu), start-up (tools/bench_startup.sh),
+# cold first frames (tools/bench_cold.sh), the CPU ray caster against GL
+# (tools/bench_caster.sh) and the targets against them all
+# (tools/bench_targets.sh), written to bench/out/ as CSV and Markdown, and
 # plotted with gnuplot.
 #
 #   sh tools/bench.sh [BUILD_DIR]        QUICK=1: fewer rows (a smoke run)
@@ -48,6 +50,21 @@ for f in surfaces/barth6.surf surfaces/chmutov16.surf; do
 done
 md "$out/pixels.csv" > "$out/pixels.md"
 
+echo "== ms per frame of the CPU ray caster: Barth sextic and Chmutov 16, 512x512"
+"$sweep" --header > "$out/caster_frames.csv"
+for f in surfaces/barth6.surf surfaces/chmutov16.surf; do
+    "$sweep" --cpu file "$f" 512 "$frames" | tee -a "$out/caster_frames.csv"
+done
+md "$out/caster_frames.csv" > "$out/caster_frames.md"
+
+echo "== start-up, whole process: a 64x64 sphere with warm caches"
+if [ "${QUICK:-0}" = 1 ]; then
+    sh tools/bench_startup.sh "$build" 3 > "$out/startup.csv"
+else
+    sh tools/bench_startup.sh "$build" 11 > "$out/startup.csv"
+fi
+md "$out/startup.csv" | tee "$out/startup.md"
+
 echo "== cold first frames, whole process: caches empty, and off"
 sh tools/bench_cold.sh "$build" > "$out/cold.csv"
 md "$out/cold.csv" | tee "$out/cold.md"
@@ -59,6 +76,10 @@ else
     sh tools/bench_caster.sh "$build" 512 5 > "$out/caster.csv"
 fi
 md "$out/caster.csv" | tee "$out/caster.md"
+
+echo "== the targets (bench/out/peers.csv from make bench-peers where it is there)"
+sh tools/bench_targets.sh "$out" > "$out/targets.csv"
+md "$out/targets.csv" | tee "$out/targets.md"
 
 if command -v gnuplot > /dev/null; then
     gnuplot -e "out='$out'" tools/bench_plots.gp

@@ -1,6 +1,7 @@
 #!/bin/sh
 # Cold first frames (make bench): whole algsurf-render processes that must
-# compile every shader program, timed with GNU time (wall, and CPU as
+# compile every shader program (--backend egl; one row also with the
+# default back end, --backend auto), timed with GNU time (wall, and CPU as
 # user + system of all threads), medians of RUNS (3) runs, two ways:
 #   empty   Mesa's disk shader cache on but empty and an empty program
 #           cache (a fresh XDG_CACHE_HOME each run): a new user's first
@@ -70,6 +71,9 @@ for caches in empty off; do
         row "T_8" "$caches" "$tmp/t8.surf" 128
     else
         row "chmutov16" "$caches" surfaces/chmutov16.surf 512
+        # the default back end (a later --backend wins): on a machine
+        # without a GPU the CPU ray caster, which compiles nothing
+        row "chmutov16" "$caches" surfaces/chmutov16.surf 512 --backend auto
         row "T_32" "$caches" "$tmp/t32.surf" 128 --precision float
     fi
 done

@@ -2,6 +2,9 @@
  *
  *   bench-sweep degree D SIZE [FRAMES]   T_D(x) + T_D(y) + T_D(z) + 1 = 0
  *   bench-sweep file PATH SIZE [FRAMES]  a surface file
+ *   bench-sweep --cpu degree|file ...    the same with the CPU ray caster
+ *                                        (as_cpu_renderer: no GL; upload
+ *                                        0, gpu_ms its tracing)
  *   bench-sweep --header                 the CSV header
  *   bench-sweep surface D                the surface file of degree D
  *                                        (for whole-process runs)
@@ -84,6 +87,22 @@ typedef struct accuracy {
     double hitmiss, depth; /* shares of pixels, see the header comment */
 } accuracy;
 
+/* The shares of pixels whose hit or miss differs and of common hits
+ * more than 1e-4 apart in w, depth against the reference's ref. */
+static void compare_depth(const float *depth, const float *ref, size_t n,
+                          accuracy *a)
+{
+    size_t hm = 0, both = 0, far = 0;
+    for (size_t i = 0; i < n; i++) {
+        int hg = depth[i] >= 0, hr = ref[i] >= 0;
+        hm += hg != hr;
+        both += hg && hr;
+        far += hg && hr && fabsf(depth[i] - ref[i]) > 1e-4f;
+    }
+    a->hitmiss = (double)hm / n;
+    a->depth = both ? (double)far / both : 0;
+}
+
 static int measure_accuracy(as_renderer *r, const as_scene *s, accuracy *a)
 {
     size_t n = (size_t)ACC_SIZE * ACC_SIZE;
@@ -95,15 +114,7 @@ static int measure_accuracy(as_renderer *r, const as_scene *s, accuracy *a)
         as_renderer_read(r, NULL, gpu) == AS_OK &&
         as_reference_render(s, ACC_SIZE, ACC_SIZE, NULL, ref, NULL, NULL) ==
             AS_OK) {
-        size_t hm = 0, both = 0, far = 0;
-        for (size_t i = 0; i < n; i++) {
-            int hg = gpu[i] >= 0, hr = ref[i] >= 0;
-            hm += hg != hr;
-            both += hg && hr;
-            far += hg && hr && fabsf(gpu[i] - ref[i]) > 1e-4f;
-        }
-        a->hitmiss = (double)hm / n;
-        a->depth = both ? (double)far / both : 0;
+        compare_depth(gpu, ref, n, a);
         rc = 0;
     }
     if (rc)
@@ -113,11 +124,78 @@ static int measure_accuracy(as_renderer *r, const as_scene *s, accuracy *a)
     return rc;
 }
 
+/* The same against the caster's depth (drawn without antialiasing). */
+static int caster_accuracy(as_cpu_renderer *r, const as_scene *s,
+                           accuracy *a)
+{
+    size_t n = (size_t)ACC_SIZE * ACC_SIZE;
+    float *mine = malloc(n * sizeof *mine), *ref = malloc(n * sizeof *ref);
+    uint8_t *rgba = malloc(4 * n);
+    int rc = -1;
+    as_render_opts o = {.no_antialias = 1};
+    if (mine && ref && rgba &&
+        as_cpu_renderer_draw(r, s, ACC_SIZE, ACC_SIZE, &o, rgba, mine,
+                             NULL) == AS_OK &&
+        as_reference_render(s, ACC_SIZE, ACC_SIZE, NULL, ref, NULL, NULL) ==
+            AS_OK) {
+        compare_depth(mine, ref, n, a);
+        rc = 0;
+    }
+    if (rc)
+        fprintf(stderr, "bench-sweep: %s\n", as_error_message());
+    free(mine);
+    free(ref);
+    free(rgba);
+    return rc;
+}
+
 static void header(void)
 {
     puts("case,degree,size,frames,first_frame_ms,compile_ms,setup_ms,"
          "upload_ms,gpu_ms,frame_ms,frame_cpu_ms,peak_rss_kb,gpu_bytes,"
          "precision,hitmiss_off,depth_off");
+}
+
+/* The renderer a row times: GL (r) or the CPU ray caster (cpu, with its
+ * frame's buffers). */
+typedef struct bench_target {
+    as_renderer *r;
+    as_cpu_renderer *cpu;
+    uint8_t *rgba;
+    float *depth;
+} bench_target;
+
+static as_status target_draw(bench_target *t, const as_scene *s, int size,
+                             as_render_stats *st)
+{
+    if (t->cpu)
+        return as_cpu_renderer_draw(t->cpu, s, size, size, NULL, t->rgba,
+                                    t->depth, st);
+    return as_renderer_draw(t->r, s, size, size, NULL, st);
+}
+
+static int target_create(bench_target *t, int cpu, int size)
+{
+    *t = (bench_target){0};
+    if (!cpu)
+        return as_renderer_create(NULL, &t->r) == AS_OK ? 0 : -1;
+    size_t n = (size_t)size * size;
+    t->rgba = malloc(4 * n);
+    t->depth = malloc(n * sizeof *t->depth);
+    if (!t->rgba || !t->depth) {
+        fprintf(stderr, "bench-sweep: out of memory for %dx%d\n", size,
+                size);
+        return -1;
+    }
+    return as_cpu_renderer_create(&t->cpu) == AS_OK ? 0 : -1;
+}
+
+static void target_destroy(bench_target *t)
+{
+    as_renderer_destroy(t->r);
+    as_cpu_renderer_destroy(t->cpu);
+    free(t->rgba);
+    free(t->depth);
 }
 
 int main(int argc, char **argv)
@@ -134,33 +212,38 @@ int main(int argc, char **argv)
         free(text);
         return 0;
     }
+    int cpu = argc > 1 && strcmp(argv[1], "--cpu") == 0;
+    argv += cpu;
+    argc -= cpu;
     if (argc < 4 || argc > 5) {
-        fprintf(stderr, "usage: bench-sweep degree D|file PATH SIZE "
+        fprintf(stderr, "usage: bench-sweep [--cpu] degree D|file PATH SIZE "
                         "[FRAMES] | surface D | --header\n");
         return 1;
     }
     int size = atoi(argv[3]), frames = argc == 5 ? atoi(argv[4]) : 3;
-    if (size < 1 || frames < 1 || frames > MAX_FRAMES) {
+    if (size < 1 || size > AS_MAX_IMAGE_SIDE || frames < 1 ||
+        frames > MAX_FRAMES) {
         fprintf(stderr, "bench-sweep: bad size or frame count\n");
         return 1;
     }
     as_scene s;
-    as_renderer *r = NULL;
-    if (load(argv[1], argv[2], &s) != 0 ||
-        as_renderer_create(NULL, &r) != AS_OK) {
-        if (r == NULL)
-            fprintf(stderr, "bench-sweep: %s\n", as_error_message());
+    bench_target t = {0};
+    if (load(argv[1], argv[2], &s) != 0)
+        return 1;
+    if (target_create(&t, cpu, size) != 0) {
+        fprintf(stderr, "bench-sweep: %s\n", as_error_message());
+        target_destroy(&t);
         as_scene_free(&s);
         return 1;
     }
     double setup[MAX_FRAMES], upl[MAX_FRAMES], gpu[MAX_FRAMES],
-        wall[MAX_FRAMES], cpu[MAX_FRAMES], first = 0, compile = 0;
+        wall[MAX_FRAMES], cpus[MAX_FRAMES], first = 0, compile = 0;
     as_render_stats st = {0};
     int rc = 0;
     for (int f = -1; f < frames && !rc; f++) {
         double w0 = cli_clock_ms(CLOCK_MONOTONIC);
         double c0 = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID);
-        if (as_renderer_draw(r, &s, size, size, NULL, &st) != AS_OK) {
+        if (target_draw(&t, &s, size, &st) != AS_OK) {
             fprintf(stderr, "bench-sweep: %s\n", as_error_message());
             rc = 1;
             break;
@@ -175,25 +258,26 @@ int main(int argc, char **argv)
         upl[f] = st.t_upload_ms;
         gpu[f] = st.t_gpu_ms;
         wall[f] = w;
-        cpu[f] = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0;
+        cpus[f] = cli_clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0;
     }
     accuracy acc = {0, 0};
     if (!rc)
-        rc = measure_accuracy(r, &s, &acc) != 0;
+        rc = (t.cpu ? caster_accuracy(t.cpu, &s, &acc)
+                    : measure_accuracy(t.r, &s, &acc)) != 0;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     if (!rc)
-        printf("%s,%d,%d,%d,%.1f,%.1f,%.2f,%.2f,%.2f,%.2f,%.2f,%ld,%zu,%s,"
+        printf("%s%s,%d,%d,%d,%.1f,%.1f,%.2f,%.2f,%.2f,%.2f,%.2f,%ld,%zu,%s,"
                "%.5f,%.5f\n",
                strcmp(argv[1], "degree") == 0 ? "chebyshev" : argv[2],
-               as_equation_degree(s.eq), size, frames, first, compile,
-               cli_median(setup, frames), cli_median(upl, frames),
-               cli_median(gpu, frames),
-               cli_median(wall, frames), cli_median(cpu, frames), ru.ru_maxrss,
-               st.gpu_bytes,
+               cpu ? " (caster)" : "", as_equation_degree(s.eq), size,
+               frames, first, compile, cli_median(setup, frames),
+               cli_median(upl, frames), cli_median(gpu, frames),
+               cli_median(wall, frames), cli_median(cpus, frames),
+               ru.ru_maxrss, st.gpu_bytes,
                st.precision == AS_PRECISION_DOUBLE ? "double" : "float",
                acc.hitmiss, acc.depth);
-    as_renderer_destroy(r);
+    target_destroy(&t);
     as_scene_free(&s);
     return rc;
 }
