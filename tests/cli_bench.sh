@@ -50,9 +50,9 @@ if ! sh tools/bench_targets.sh "$tmp/out" > "$tmp/t.csv" 2> "$tmp/err"; then
     bad "bench_targets.sh failed: $(cat "$tmp/err")"
 fi
 line() { grep -F "$1" "$tmp/t.csv"; }
-case $(line "Barth sextic 512² with AA: a frame (GL)") in
+case $(line "Barth sextic 512² with AA: a frame (GL at the default precision)") in
     *",25 ms,50.00 ms,2.00,no,llvmpipe"*) ;;
-    *) bad "missed sextic target: $(line "Barth sextic 512² with AA: a frame (GL)")" ;;
+    *) bad "missed sextic target: $(line "Barth sextic 512² with AA: a frame (GL at the default precision)")" ;;
 esac
 case $(line "Barth sextic 512² with AA: a frame (CPU ray caster)") in
     *",25 ms,20.00 ms,0.80,yes,-") ;;

@@ -4,9 +4,10 @@
 # each target, its goal, the measured value, "over" (how many times the
 # goal it took: above 1 is missed by that factor), met, and where missed
 # what limits it (docs/DESIGN.md has the measurements behind each).
-# Reads DIR/pixels.csv and caster.csv's companion caster_frames.csv
-# (frames at 512x512 with antialiasing), startup.csv, cold.csv and, where
-# make bench-peers has written it, peers.csv.
+# Reads DIR/pixels.csv (GL frames, default precision), caster_frames.csv
+# (the CPU ray caster's frames), startup.csv, cold.csv and, where they
+# are there, frames.md (algsurf-bench's table: GL frames in float) and
+# peers.csv (make bench-peers).
 #   sh tools/bench_targets.sh [DIR]
 set -eu
 dir=${1:-bench/out}
@@ -31,15 +32,29 @@ frame_ms() {
     awk -F, -v c="$2" -v s="$3" '$1 == c && $3 == s { print $10 }' "$dir/$1"
 }
 
-row "Barth sextic 512² with AA: a frame (GL)" 25 \
+# frame ms of SURFACE at 512² with AA in float from algsurf-bench's table
+# (frames.md, where this run has it)
+float_ms() {
+    [ -r "$dir/frames.md" ] || return 0
+    awk -F'|' -v c="$1" '$2 ~ c && $3 + 0 == 512 && $4 ~ /on/ && $5 ~ /float/ &&
+        $6 ~ /bezier/ { print $13 + 0; exit }' "$dir/frames.md"
+}
+
+row "Barth sextic 512² with AA: a frame (GL at the default precision)" 25 \
     "$(frame_ms pixels.csv surfaces/barth6.surf 512)" ms \
     "llvmpipe on the machine's cores: every drawn pixel runs the root search and the uncertain test; a silhouette sample costs about 1.8x a fragment"
+row "Barth sextic 512² with AA: a frame (GL in float)" 25 \
+    "$(float_ms barth6.surf)" ms \
+    "llvmpipe as above without the double re-trace"
 row "Barth sextic 512² with AA: a frame (CPU ray caster)" 25 \
     "$(frame_ms caster_frames.csv "surfaces/barth6.surf (caster)" 512)" ms \
     "scalar double arithmetic per pixel (root search; uncertain test; normal and shading) with no SIMD across pixels"
-row "Chmutov 16 512² with AA: a frame (GL)" 250 \
+row "Chmutov 16 512² with AA: a frame (GL at the default precision)" 250 \
     "$(frame_ms pixels.csv surfaces/chmutov16.surf 512)" ms \
     "the double re-trace of the uncertain pixels and the contraction of every slab a ray crosses"
+row "Chmutov 16 512² with AA: a frame (GL in float)" 250 \
+    "$(float_ms chmutov16.surf)" ms \
+    "the contraction of every slab a ray crosses (170 texel fetches a pixel)"
 row "Chmutov 16 512² with AA: a frame (CPU ray caster)" 250 \
     "$(frame_ms caster_frames.csv "surfaces/chmutov16.surf (caster)" 512)" ms \
     "the root search in every slab a ray crosses before its hit and the set-up of the tiles x slabs of degree-16 forms"
