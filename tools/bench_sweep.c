@@ -103,52 +103,6 @@ static void compare_depth(const float *depth, const float *ref, size_t n,
     a->depth = both ? (double)far / both : 0;
 }
 
-static int measure_accuracy(as_renderer *r, const as_scene *s, accuracy *a)
-{
-    size_t n = (size_t)ACC_SIZE * ACC_SIZE;
-    float *gpu = malloc(n * sizeof *gpu), *ref = malloc(n * sizeof *ref);
-    int rc = -1;
-    as_render_opts o = {.no_antialias = 1};
-    if (gpu && ref &&
-        as_renderer_draw(r, s, ACC_SIZE, ACC_SIZE, &o, NULL) == AS_OK &&
-        as_renderer_read(r, NULL, gpu) == AS_OK &&
-        as_reference_render(s, ACC_SIZE, ACC_SIZE, NULL, ref, NULL, NULL) ==
-            AS_OK) {
-        compare_depth(gpu, ref, n, a);
-        rc = 0;
-    }
-    if (rc)
-        fprintf(stderr, "bench-sweep: %s\n", as_error_message());
-    free(gpu);
-    free(ref);
-    return rc;
-}
-
-/* The same against the caster's depth (drawn without antialiasing). */
-static int caster_accuracy(as_cpu_renderer *r, const as_scene *s,
-                           accuracy *a)
-{
-    size_t n = (size_t)ACC_SIZE * ACC_SIZE;
-    float *mine = malloc(n * sizeof *mine), *ref = malloc(n * sizeof *ref);
-    uint8_t *rgba = malloc(4 * n);
-    int rc = -1;
-    as_render_opts o = {.no_antialias = 1};
-    if (mine && ref && rgba &&
-        as_cpu_renderer_draw(r, s, ACC_SIZE, ACC_SIZE, &o, rgba, mine,
-                             NULL) == AS_OK &&
-        as_reference_render(s, ACC_SIZE, ACC_SIZE, NULL, ref, NULL, NULL) ==
-            AS_OK) {
-        compare_depth(mine, ref, n, a);
-        rc = 0;
-    }
-    if (rc)
-        fprintf(stderr, "bench-sweep: %s\n", as_error_message());
-    free(mine);
-    free(ref);
-    free(rgba);
-    return rc;
-}
-
 static void header(void)
 {
     puts("case,degree,size,frames,first_frame_ms,compile_ms,setup_ms,"
@@ -196,6 +150,36 @@ static void target_destroy(bench_target *t)
     as_cpu_renderer_destroy(t->cpu);
     free(t->rgba);
     free(t->depth);
+}
+
+/* The target's depth of s at ACC_SIZE² without antialiasing, against
+ * the reference renderer's (accuracy's shares). */
+static int measure_accuracy(bench_target *t, const as_scene *s, accuracy *a)
+{
+    size_t n = (size_t)ACC_SIZE * ACC_SIZE;
+    float *mine = malloc(n * sizeof *mine), *ref = malloc(n * sizeof *ref);
+    uint8_t *rgba = t->cpu ? malloc(4 * n) : NULL;
+    int rc = -1, have = mine && ref && (rgba || !t->cpu);
+    as_render_opts o = {.no_antialias = 1};
+    as_status st = AS_ERR_NOMEM;
+    if (have)
+        st = t->cpu ? as_cpu_renderer_draw(t->cpu, s, ACC_SIZE, ACC_SIZE, &o,
+                                           rgba, mine, NULL)
+                    : as_renderer_draw(t->r, s, ACC_SIZE, ACC_SIZE, &o, NULL);
+    if (st == AS_OK && !t->cpu)
+        st = as_renderer_read(t->r, NULL, mine);
+    if (st == AS_OK && as_reference_render(s, ACC_SIZE, ACC_SIZE, NULL, ref,
+                                           NULL, NULL) == AS_OK) {
+        compare_depth(mine, ref, n, a);
+        rc = 0;
+    }
+    if (rc)
+        fprintf(stderr, "bench-sweep: %s\n",
+                have ? as_error_message() : "out of memory");
+    free(mine);
+    free(ref);
+    free(rgba);
+    return rc;
 }
 
 int main(int argc, char **argv)
@@ -262,8 +246,7 @@ int main(int argc, char **argv)
     }
     accuracy acc = {0, 0};
     if (!rc)
-        rc = (t.cpu ? caster_accuracy(t.cpu, &s, &acc)
-                    : measure_accuracy(t.r, &s, &acc)) != 0;
+        rc = measure_accuracy(&t, &s, &acc) != 0;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     if (!rc)
