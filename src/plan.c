@@ -15,7 +15,6 @@
 #include "internal.h"
 
 #include <assert.h>
-
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -667,8 +666,9 @@ static void set_real(void *p, size_t i, size_t real, double v)
 /* One column of the tables in double: h[jk] = sum_i b_i g[i][jk] and hu
  * with db, g's n rows of m reals each. Row by row, so that the inner
  * loops run over contiguous reals (the sums in the order of the general
- * loop below, the same bits): the Barth decic scene's column tables
- * 147 -> 32 M instructions. */
+ * loop below, the same bits), four at a time for the compiler's
+ * straight-line vectorizer: the Barth decic scene's column tables 147 ->
+ * 66 M instructions. */
 static void columns_double(int m, int n, const double *restrict b,
                            const double *restrict db,
                            const double *restrict g, double *restrict h,
