@@ -936,9 +936,12 @@ static void trace_rows(void *arg, int worker, size_t begin, size_t end)
         hint_reset(&h);
         for (int p = 0; p < W; p++) {
             if (F->blocks[(q / BLOCK) * F->bx + p / BLOCK]) {
-                /* the row above, where this chunk of rows has it (the
-                 * same for any thread count: chunks are fixed) */
-                float up = q > begin ? F->depth[(q - 1) * W + p] : -1;
+                /* the row above where it lies in the same ROW_CHUNK
+                 * rows: the pool's chunks, so that this worker traced
+                 * it; a caller without a pool gets all rows at once, and
+                 * the test is the same for it (any thread count draws
+                 * the same picture) */
+                float up = q % ROW_CHUNK ? F->depth[(q - 1) * W + p] : -1;
                 trace_pixel(F, p, (int)q, &h, up);
                 continue;
             }
