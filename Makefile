@@ -50,13 +50,20 @@ CFLAGS   ?= $(OPT) -g
 AS_CFLAGS  = -std=c11 -Wall -Wextra -Werror -MMD -MP -D_DEFAULT_SOURCE \
              -Isrc -I$(BUILD)/gen $(PKG_CFLAGS) $(SANFLAGS)
 AS_LDFLAGS = $(SANFLAGS)
-# FLINT/Arb for the certified renderer (src/exact*.c); Debian's names.
+# FLINT/Arb for the certified module (src/exact*.c); Debian's names.
 FLINT_LIBS = -lflint-arb -lflint -lgmp
-AS_LDLIBS  = $(PKG_LIBS) $(FLINT_LIBS) -lm -lpthread
+AS_LDLIBS  = $(PKG_LIBS) -lm -lpthread
 COMPILE    = $(CC) $(AS_CFLAGS) $(CPPFLAGS) $(CFLAGS)
 LINK       = $(CC) $(AS_LDFLAGS) $(LDFLAGS)
 
-LIB_SRCS   := $(wildcard src/*.c)
+# The certified renderer and the ball fall-back (the code that needs
+# FLINT) are a module of their own, libalgsurf-exact.so, that the library
+# opens on first use (src/exact_module.c); exact_host.c is its way back
+# into the library. The tests link its objects directly instead.
+EXACT_SRCS := $(filter-out src/exact_module.c src/exact_host.c,$(wildcard src/exact*.c))
+EXACT_OBJS := $(EXACT_SRCS:src/%.c=$(BUILD)/src/%.o)
+MODULE     := $(BUILD)/libalgsurf-exact.so
+LIB_SRCS   := $(filter-out $(EXACT_SRCS) src/exact_host.c,$(wildcard src/*.c))
 LIB_OBJS   := $(LIB_SRCS:src/%.c=$(BUILD)/src/%.o) $(BUILD)/gen/shaders.o
 GLSL       := $(sort $(wildcard glsl/*.glsl))
 LIB        := $(BUILD)/libalgsurf.a
@@ -71,7 +78,7 @@ TEST_UTIL  := $(BUILD)/tests/util.o
         fuzz fuzz-run gallery
 # The library and programs; the tests (which need cmocka) build under
 # `make test` / `make check`.
-all: $(LIB) $(PROGS)
+all: $(LIB) $(MODULE) $(PROGS)
 tests: $(TESTS) $(BUILD)/tests/imgcmp $(BUILD)/bench-sweep
 
 deps:
@@ -170,6 +177,20 @@ $(LIB): $(LIB_OBJS)
 	@echo "  AR      $@"
 	$(Q)ar rcs $@ $^
 
+# The module: -Bsymbolic binds its calls of the library's functions to its
+# own forwarders (exact_host.c); -z defs proves it needs nothing else
+# (not under the sanitizers, whose runtime the program holds).
+MODULE_DEFS = $(if $(filter 1,$(SANITIZE)),,-Wl,-z,defs)
+$(MODULE): $(EXACT_OBJS) $(BUILD)/src/exact_host.o
+	@echo "  LD      $@"
+	$(Q)$(LINK) -shared -Wl,-Bsymbolic $(MODULE_DEFS) $^ $(FLINT_LIBS) -lm \
+	    -lpthread $(LDLIBS) -o $@
+
+# Where an installed library looks for the module last.
+$(BUILD)/src/exact_module.o: AS_CFLAGS += -DAS_EXACT_MODULE_DIR='"$(LIBDIR)/algsurf"'
+# A program is built with the module beside it, which it finds there.
+$(PROGS): | $(MODULE)
+
 $(BUILD)/tools/%.o: tools/%.c
 	@mkdir -p $(dir $@)
 	@echo "  CC      $<"
@@ -226,9 +247,9 @@ $(BUILD)/tests/%.o: tests/%.c
 	@echo "  CC      $<"
 	$(Q)$(COMPILE) -c $< -o $@
 
-$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(TEST_UTIL) $(LIB)
+$(BUILD)/tests/test_%: $(BUILD)/tests/test_%.o $(TEST_UTIL) $(EXACT_OBJS) $(LIB)
 	@echo "  LD      $@"
-	$(Q)$(LINK) $^ $(AS_LDLIBS) $(LDLIBS) $(CMOCKA_LIBS) -o $@
+	$(Q)$(LINK) $^ $(AS_LDLIBS) $(FLINT_LIBS) $(LDLIBS) $(CMOCKA_LIBS) -o $@
 
 # The viewer's camera is tested on its own.
 $(BUILD)/tests/test_orbit: $(BUILD)/tools/orbit.o
@@ -261,12 +282,12 @@ FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all \
 FUZZ_CFLAGS  := -std=c11 -g -O1 -Wall -Wextra -D_DEFAULT_SOURCE -Isrc \
                 -I$(BUILD)/gen $(shell pkg-config --cflags libpng 2>/dev/null) \
                 $(PKG_CFLAGS) -DAS_EXPANSION_BUDGET=30000000 -DAS_OCTREE_WORK_BUDGET=3e6
-FUZZ_LIBS    := $(shell pkg-config --libs libpng 2>/dev/null) $(FLINT_LIBS) -lm -lpthread
+FUZZ_LIBS    := $(shell pkg-config --libs libpng 2>/dev/null) -lm -lpthread
 FUZZ_GL_SRCS := renderer.c gl.c gl_shader.c gl_kernels.c gl_cache.c gl_build.c ctx_egl.c ctx_osmesa.c \
                 ctx_lent.c
-# and without the certified renderer (FLINT is linked for the re-trace's
-# ball fall-back, src/exact_ray.c)
-FUZZ_NO_SRCS := $(FUZZ_GL_SRCS) exact.c exact_expand.c
+# (the certified module is not in LIB_SRCS: the fuzzers have no ball
+# fall-back, whose rays keep their double answers)
+FUZZ_NO_SRCS := $(FUZZ_GL_SRCS)
 FUZZ_SRCS    := $(filter-out $(FUZZ_NO_SRCS:%=src/%),$(LIB_SRCS))
 FUZZ_OBJS    := $(FUZZ_SRCS:src/%.c=$(FUZZ_BUILD)/src/%.o)
 
@@ -319,7 +340,7 @@ $(BUILD)/src/%.o $(BUILD)/gen/shaders.o: AS_CFLAGS += -fPIC
 # until a shared library has been linked in BUILD (pic.stamp), each object
 # depends on a phony target.
 ifeq ($(wildcard $(BUILD)/pic.stamp),)
-$(LIB_OBJS): pic-rebuild
+$(LIB_OBJS) $(EXACT_OBJS) $(BUILD)/src/exact_host.o: pic-rebuild
 endif
 .PHONY: pic-rebuild
 pic-rebuild:
@@ -334,20 +355,23 @@ $(SHLIB): $(LIB_OBJS)
 
 # algsurf.pc, written at install time for the PREFIX given then.
 # Requires.private and Libs.private are what a static link needs
-# (pkg-config --static; FLINT has no .pc file on Debian, so its libraries
-# are named directly); the shared library records them itself.
+# (pkg-config --static; FLINT is not among them: only the certified
+# module, installed in LIBDIR/algsurf, links it); the shared library
+# records them itself.
 PC_DIRS = -e 's|@PREFIX@|$(PREFIX)|' -e 's|@VERSION@|$(VERSION)|' \
-    -e 's|@LIBS_PRIVATE@|$(FLINT_LIBS) -lm -lpthread|' \
+    -e 's|@LIBS_PRIVATE@|-lm -lpthread|' \
     -e 's|@LIBDIR@|$(patsubst $(PREFIX)/%,$${prefix}/%,$(LIBDIR))|' \
     -e 's|@INCLUDEDIR@|$(patsubst $(PREFIX)/%,$${prefix}/%,$(INCLUDEDIR))|'
 
-install: $(LIB) $(SHLIB) $(INSTALL_PROGS)
+install: $(LIB) $(SHLIB) $(MODULE) $(INSTALL_PROGS)
 	$(INSTALL) -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR)/pkgconfig \
+	    $(DESTDIR)$(LIBDIR)/algsurf \
 	    $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(MANDIR)/man1 \
 	    $(DESTDIR)$(DATADIR)/algsurf/surfaces
 	$(INSTALL) -m 755 $(INSTALL_PROGS) $(DESTDIR)$(BINDIR)
 	$(INSTALL) -m 644 $(LIB) $(DESTDIR)$(LIBDIR)
 	$(INSTALL) -m 755 $(SHLIB) $(DESTDIR)$(LIBDIR)
+	$(INSTALL) -m 755 $(MODULE) $(DESTDIR)$(LIBDIR)/algsurf
 	ln -sf $(notdir $(SHLIB)) $(DESTDIR)$(LIBDIR)/$(SONAME)
 	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libalgsurf.so
 	sed $(PC_DIRS) tools/algsurf.pc.in >$(DESTDIR)$(LIBDIR)/pkgconfig/algsurf.pc
@@ -362,8 +386,10 @@ uninstall:
 	    $(DESTDIR)$(LIBDIR)/libalgsurf.a $(DESTDIR)$(LIBDIR)/$(notdir $(SHLIB)) \
 	    $(DESTDIR)$(LIBDIR)/$(SONAME) $(DESTDIR)$(LIBDIR)/libalgsurf.so \
 	    $(DESTDIR)$(LIBDIR)/pkgconfig/algsurf.pc \
+	    $(DESTDIR)$(LIBDIR)/algsurf/$(notdir $(MODULE)) \
 	    $(PUBLIC_HEADERS:src/%=$(DESTDIR)$(INCLUDEDIR)/%) \
 	    $(MANPAGES:man/%=$(DESTDIR)$(MANDIR)/man1/%) \
 	    $(patsubst %,$(DESTDIR)$(DATADIR)/algsurf/%,$(wildcard surfaces/*.surf))
 	rmdir $(DESTDIR)$(DATADIR)/algsurf/surfaces $(DESTDIR)$(DATADIR)/algsurf \
+	    $(DESTDIR)$(LIBDIR)/algsurf \
 	    2>/dev/null || true

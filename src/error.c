@@ -26,23 +26,26 @@ const char *as_status_name(as_status s)
     return "unknown error";
 }
 
+as_status as__vfail(as_status s, const char *fmt, va_list ap)
+{
+    vsnprintf(errbuf, sizeof errbuf, fmt, ap);
+    return s;
+}
+
 as_status as__fail(as_status s, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(errbuf, sizeof errbuf, fmt, ap);
+    as__vfail(s, fmt, ap);
     va_end(ap);
     return s;
 }
 
-void as__error_prefix(const char *fmt, ...)
+void as__verror_prefix(const char *fmt, va_list ap)
 {
     char old[sizeof errbuf];
     memcpy(old, errbuf, sizeof old);
-    va_list ap;
-    va_start(ap, fmt);
     int n = vsnprintf(errbuf, sizeof errbuf, fmt, ap);
-    va_end(ap);
     if (n < 0 || (size_t)n + 2 >= sizeof errbuf)
         return;
     size_t room = sizeof errbuf - (size_t)n;
@@ -50,6 +53,14 @@ void as__error_prefix(const char *fmt, ...)
     errbuf[n + 1] = ' ';
     memcpy(errbuf + n + 2, old, room - 2);
     errbuf[sizeof errbuf - 1] = '\0';
+}
+
+void as__error_prefix(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    as__verror_prefix(fmt, ap);
+    va_end(ap);
 }
 
 void as__error_clear(void)

@@ -487,17 +487,16 @@ static as_status exact_render(const as_scene *scene, int width, int height,
     return st;
 }
 
-as_status as_exact_render(const as_scene *scene, int width, int height,
-                          const as_exact_desc *desc, double *w, double *err,
-                          float *normal, uint8_t *status,
-                          as_exact_stats *stats)
+as_status as__x_render(const as_scene *scene, int width, int height,
+                       const as_exact_desc *desc, double *w, double *err,
+                       float *normal, uint8_t *status, as_exact_stats *stats)
 {
     return exact_render(scene, width, height, desc, NULL, 0, w, err, normal,
                         status, stats);
 }
 
-as_status as__exact_pixels(const as_scene *scene, int width, int height,
-                           int n, const int *pq, double *w, uint8_t *status)
+as_status as__x_pixels(const as_scene *scene, int width, int height, int n,
+                       const int *pq, double *w, uint8_t *status)
 {
     for (int i = 0; i < n; i++)
         if (pq[2 * i] < 0 || pq[2 * i] >= width || pq[2 * i + 1] < 0 ||
@@ -506,27 +505,4 @@ as_status as__exact_pixels(const as_scene *scene, int width, int height,
                             pq[2 * i], pq[2 * i + 1], width, height);
     return exact_render(scene, width, height, NULL, pq, n, w, NULL, NULL,
                         status, NULL);
-}
-
-void as_exact_compare(int n, const uint8_t *status, const double *w,
-                      const float *depth, double tol, as_agreement *out)
-{
-    memset(out, 0, sizeof *out);
-    for (int i = 0; i < n; i++) {
-        if (status[i] == AS_EXACT_AMBIGUOUS) {
-            out->ambiguous++;
-            continue;
-        }
-        int hit = status[i] == AS_EXACT_HIT, other = depth[i] >= 0;
-        out->pixels++;
-        out->hitmiss_agree += hit == other;
-        if (!hit || !other)
-            continue;
-        out->common_hits++;
-        out->depth_close += fabs(depth[i] - w[i]) <= tol;
-        out->behind += depth[i] > w[i] + tol;
-    }
-    out->hitmiss = out->pixels ? (double)out->hitmiss_agree / out->pixels : 1;
-    out->depth = out->common_hits ? (double)out->depth_close / out->common_hits
-                                  : 1;
 }

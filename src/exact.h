@@ -1,5 +1,5 @@
-/* Internal declarations of the certified renderer (exact.c,
- * exact_expand.c): FLINT/Arb types, so kept out of internal.h. */
+/* Internal declarations of the certified module (exact*.c, built as
+ * libalgsurf-exact.so): FLINT/Arb types, so kept out of internal.h. */
 #ifndef ALGSURF_EXACT_H
 #define ALGSURF_EXACT_H
 
@@ -24,11 +24,24 @@
 as_status as__exact_expand(const char *text, const as_param *params,
                            int nparams, arb_ptr *coef, int *deg, int *exact);
 
-/* as_exact_render for the n pixels (pq[2i], pq[2i+1]) of a width x height
- * frame only: their entries of w and status (width x height arrays) are
- * filled, the others left as they are. For checks of single rays. */
-as_status as__exact_pixels(const as_scene *scene, int width, int height,
-                           int n, const int *pq, double *w, uint8_t *status);
+/* The module's side of as_exact_render, as__exact_pixels and the ball
+ * fall-back (internal.h declares them for the library, which reaches
+ * these through as__exact_api; the contracts are the same). */
+as_status as__x_render(const as_scene *scene, int width, int height,
+                       const as_exact_desc *desc, double *w, double *err,
+                       float *normal, uint8_t *status, as_exact_stats *stats);
+as_status as__x_pixels(const as_scene *scene, int width, int height, int n,
+                       const int *pq, double *w, uint8_t *status);
+as_status as__x_ball_create(const as_equation *eq, as__ball_ray **out);
+void as__x_ball_destroy(as__ball_ray *B);
+int as__x_ball_first(as__ball_ray *B, const as_equation *eq,
+                     const double n[3], const double dir[3], double a,
+                     double b, double tol, double *w);
+
+/* The module's API table (exact_api.c): what as__exact_open returns, and
+ * what a program linked with the module's objects uses without opening
+ * the module. */
+extern const as__exact_api as__exact_builtin;
 
 /* Isolation of the first root in [0, 1] of q(t) = sum q[k] t^k, a
  * polynomial of degree d with ball coefficients (exact_roots.c; the method

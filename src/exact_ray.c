@@ -26,7 +26,7 @@ struct as__ball_ray {
     as__isolator iso;
 };
 
-as_status as__ball_ray_create(const as_equation *eq, as__ball_ray **out)
+as_status as__x_ball_create(const as_equation *eq, as__ball_ray **out)
 {
     as__ball_ray *B = calloc(1, sizeof *B);
     int depth = eq->prog.max_stack + eq->prog.nslots;
@@ -45,7 +45,7 @@ as_status as__ball_ray_create(const as_equation *eq, as__ball_ray **out)
     return AS_OK;
 }
 
-void as__ball_ray_destroy(as__ball_ray *B)
+void as__x_ball_destroy(as__ball_ray *B)
 {
     if (!B)
         return;
@@ -143,9 +143,9 @@ static void run_program(as__ball_ray *B, const as_program *p,
     _arb_vec_set(B->iso.q, entry(B, 0), B->lens[0]);
 }
 
-int as__ball_ray_first(as__ball_ray *B, const as_equation *eq,
-                       const double n[3], const double dir[3], double a,
-                       double b, double tol, double *w)
+int as__x_ball_first(as__ball_ray *B, const as_equation *eq,
+                     const double n[3], const double dir[3], double a,
+                     double b, double tol, double *w)
 {
     /* X(t) = (n + a dir) + t (b - a) dir, each coordinate rounded once:
      * the ray is the double path's to within its rounding. */

@@ -26,6 +26,12 @@ void as__error_prefix(const char *fmt, ...)
     __attribute__((format(printf, 1, 2)));
 /* Forget the current message (after a failure that was handled). */
 void as__error_clear(void);
+/* as__fail and as__error_prefix on a va_list (the certified module's
+ * messages come through these: see as__exact_host). */
+as_status as__vfail(as_status s, const char *fmt, va_list ap)
+    __attribute__((format(printf, 2, 0)));
+void as__verror_prefix(const char *fmt, va_list ap)
+    __attribute__((format(printf, 1, 0)));
 
 /* ---- the thread pool of the CPU side of a frame (pool.c) ---- */
 
@@ -314,6 +320,73 @@ void as__ball_ray_destroy(as__ball_ray *B);
 int as__ball_ray_first(as__ball_ray *B, const as_equation *eq,
                        const double n[3], const double dir[3], double a,
                        double b, double tol, double *w);
+
+/* ---- the certified module (exact_module.c opens it) ---- */
+
+/* The code that needs FLINT/Arb (src/exact*.c: as_exact_render,
+ * as__exact_pixels and the ball fall-back above) is a module of its own,
+ * libalgsurf-exact.so, opened with dlopen on first use: linking FLINT
+ * costs every process about 6 ms at start-up (its libraries and NTL's
+ * are bound at load), and most never need it (docs/DESIGN.md, "The
+ * certified module"). The module reaches the library only through the
+ * host table below, and the library the module only through the API
+ * table; a program linked with the module's objects itself (the tests)
+ * uses them directly (as__exact_builtin). */
+#define AS__EXACT_MODULE "libalgsurf-exact.so"
+/* Its entry point, and the version of both tables (raised whenever
+ * either table or a structure they pass changes). */
+#define AS__EXACT_ENTRY "as__exact_open"
+#define AS__EXACT_ABI 1
+
+typedef struct as__exact_host {
+    int abi;            /* AS__EXACT_ABI                                  */
+    size_t scene_size;  /* sizeof (as_scene): the layout the module reads */
+    as_status (*vfail)(as_status s, const char *fmt, va_list ap);
+    void (*verror_prefix)(const char *fmt, va_list ap);
+    double (*normalize)(double v[3]);
+    void (*clip_resolve)(const as_clip *in, as_clip *out);
+    int (*clip_interval)(const as_clip *clip, const double n[3],
+                         const double f[3], double *w0, double *w1);
+    as_status (*frustum_fit)(const as_camera *cam, const as_clip *clip,
+                             int width, int height, as_frustum *out);
+    void (*frustum_ray)(const as_frustum *fr, double px, double py,
+                        double n[3], double f[3]);
+    double (*equation_gradient)(const as_equation *eq, const double p[3],
+                                double grad[3]);
+} as__exact_host;
+
+typedef struct as__exact_api {
+    int abi;            /* AS__EXACT_ABI                                  */
+    size_t scene_size;  /* sizeof (as_scene) the module was built with    */
+    as_status (*render)(const as_scene *scene, int width, int height,
+                        const as_exact_desc *desc, double *w, double *err,
+                        float *normal, uint8_t *status,
+                        as_exact_stats *stats);
+    as_status (*pixels)(const as_scene *scene, int width, int height, int n,
+                        const int *pq, double *w, uint8_t *status);
+    as_status (*ball_create)(const as_equation *eq, as__ball_ray **out);
+    void (*ball_destroy)(as__ball_ray *B);
+    int (*ball_first)(as__ball_ray *B, const as_equation *eq,
+                      const double n[3], const double dir[3], double a,
+                      double b, double tol, double *w);
+} as__exact_api;
+
+/* The module's entry (AS__EXACT_ENTRY): keeps *host for the module's
+ * calls into the library and returns its API table, or NULL where the
+ * host's abi or scene_size differ from its own. */
+typedef const as__exact_api *(*as__exact_entry_fn)(
+    const as__exact_host *host);
+
+/* The module's API, opened once per process (thread-safe); NULL with the
+ * reason as the error message where it cannot be found or opened. */
+const as__exact_api *as__exact_module(void);
+
+/* as_exact_render for the n pixels (pq[2i], pq[2i+1]) of a width x height
+ * frame only: their entries of w and status (width x height arrays) are
+ * filled, the others left as they are. For checks of single rays. */
+as_status as__exact_pixels(const as_scene *scene, int width, int height,
+                           int n, const int *pq, double *w, uint8_t *status);
+
 /* Up to S slabs wa[k]..wb[k], front to back, covering the occupied bins
  * of a tile in about equal shares; returns how many. */
 int as__slabs_fit(const as_tile *t, uint64_t occ, int S, double *wa,

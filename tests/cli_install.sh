@@ -61,6 +61,15 @@ done
 readelf -d "$root/lib/libalgsurf.so.$version" |
     grep -q "SONAME.*\[libalgsurf\.so\.$major\]" ||
     bad "the soname is not libalgsurf.so.$major"
+# FLINT only in the certified module, which the programs open when asked.
+[ -e "$root/lib/algsurf/libalgsurf-exact.so" ] ||
+    bad "lib/algsurf/libalgsurf-exact.so is not installed"
+for f in bin/algsurf-render lib/libalgsurf.so.$version; do
+    readelf -d "$root/$f" | grep -q 'NEEDED.*flint' &&
+        bad "$f links FLINT (only the certified module may)"
+done
+readelf -d "$root/lib/algsurf/libalgsurf-exact.so" | grep -q 'NEEDED.*flint' ||
+    bad "the certified module does not link FLINT"
 n_src=$(ls "$top"/surfaces/*.surf | wc -l)
 n_inst=$(ls "$root"/share/algsurf/surfaces/*.surf | wc -l)
 [ "$n_src" = "$n_inst" ] || bad "$n_inst of $n_src gallery files installed"
@@ -100,6 +109,30 @@ cd "$tmp" || exit 1
 # shellcheck disable=SC2086
 cc -std=c11 -Wall -Wextra -Werror $san render_png.c $flags -o dyn 2>"$tmp/cc" ||
     { bad "the example does not build against the shared library:"; cat "$tmp/cc"; }
+# A program on the shared library finds the module in algsurf/ beside it.
+cat >exact.c <<'EOF_C'
+#include <algsurf.h>
+#include <stdio.h>
+int main(void)
+{
+    as_scene s;
+    double w[16];
+    unsigned char st[16];
+    as_scene_init(&s);
+    if (as_scene_set_equation(&s, "x^2 + y^2 + z^2 - 1", "eq") != AS_OK ||
+        as_scene_compile(&s) != AS_OK ||
+        as_exact_render(&s, 4, 4, NULL, w, NULL, NULL, st, NULL) != AS_OK) {
+        fprintf(stderr, "%s\n", as_error_message());
+        return 1;
+    }
+    printf("%d\n", st[5] == AS_EXACT_HIT && w[5] > 0);
+    as_scene_free(&s);
+    return 0;
+}
+EOF_C
+# shellcheck disable=SC2086
+cc -std=c11 -Wall -Wextra -Werror $san exact.c $flags -o exact 2>"$tmp/cc" ||
+    { bad "a program calling as_exact_render does not build:"; cat "$tmp/cc"; }
 # shellcheck disable=SC2086
 cc -std=c11 -Wall -Wextra -Werror $san render_png.c $static -o sta 2>"$tmp/cc" ||
     { bad "the example does not link statically:"; cat "$tmp/cc"; }
@@ -110,6 +143,11 @@ surf=$root/share/algsurf/surfaces/kummer.surf
 same_pixels() {
     [ "$(compare -metric AE "$1" "$2" null: 2>&1)" = 0 ]
 }
+# The installed program finds the installed module (../lib/algsurf from
+# bin/), wherever the tree was moved to (here: under DESTDIR).
+ALGSURF_EXACT_MODULE= "$root/bin/algsurf-render" -e 'x^2 + y^2 + z^2 - 1' \
+    -b exact -s 16x16 -o exact.png 2>exact.err ||
+    bad "the installed algsurf-render --backend exact failed: $(cat exact.err)"
 if [ -x dyn ]; then
     LD_LIBRARY_PATH="$root/lib" ldd ./dyn | grep -q "=> $root/lib/libalgsurf.so.$major " ||
         bad "the example does not load the installed libalgsurf.so.$major"
@@ -118,6 +156,11 @@ if [ -x dyn ]; then
     grep -q "^mu = 1.3 in 1..1.7$" dyn.txt ||
         bad "the example does not print the parameter's range: $(cat dyn.txt)"
     same_pixels dyn.png ref.png || bad "the example's image differs from algsurf-render's"
+fi
+if [ -x exact ]; then
+    out=$(ALGSURF_EXACT_MODULE= LD_LIBRARY_PATH="$root/lib" ./exact 2>&1)
+    [ "$out" = 1 ] ||
+        bad "as_exact_render through libalgsurf.so: $out (want 1, a hit)"
 fi
 if [ -x sta ]; then
     readelf -d sta | grep -q 'NEEDED.*libalgsurf' &&
