@@ -645,22 +645,33 @@ static const double *column(const frame_in *F, const double *table,
 
 /* out_k = sum_j bv_j T[j][k], k < rl (a row's padded length, a multiple
  * of 4; the padding is zero), for j < n: a column table contracted with
- * a v basis. Four at a time for the compiler's straight-line vectorizer
- * (the sums in the order of one k at a time: the same bits). */
-static void contract(int n, int rl, const double *restrict bv,
-                     const double *restrict T, double *restrict out)
+ * a v basis. Four k at a time in one vector (eight in two, for two
+ * chains of additions in flight; AVX2 where the CPU has it), the sum of
+ * each k in the order of j: the same bits as one k at a time (with the
+ * plan's columns_double in AVX2 too, Chmutov 16's whole process at 512^2
+ * took 0.93 of the time of the straight-line SSE2 code). */
+AS_AVX2_CLONES static void contract(int n, int rl, const double *restrict bv,
+                                    const double *restrict T,
+                                    double *restrict out)
 {
-    for (int k = 0; k < rl; k++)
-        out[k] = bv[0] * T[k];
-    for (int j = 1; j < n; j++) {
-        const double *row = T + (size_t)j * rl;
-        double b = bv[j];
-        for (int k = 0; k < rl; k += 4) {
-            out[k] += b * row[k];
-            out[k + 1] += b * row[k + 1];
-            out[k + 2] += b * row[k + 2];
-            out[k + 3] += b * row[k + 3];
+    int k = 0;
+    for (; k + 8 <= rl; k += 8) {
+        as__v4d b = AS_V4_SPLAT(bv[0]);
+        as__v4d a0 = b * AS_V4(T + k), a1 = b * AS_V4(T + k + 4);
+        for (int j = 1; j < n; j++) {
+            const double *row = T + (size_t)j * rl + k;
+            b = AS_V4_SPLAT(bv[j]);
+            a0 += b * AS_V4(row);
+            a1 += b * AS_V4(row + 4);
         }
+        AS_V4(out + k) = a0;
+        AS_V4(out + k + 4) = a1;
+    }
+    if (k < rl) {
+        as__v4d a0 = AS_V4_SPLAT(bv[0]) * AS_V4(T + k);
+        for (int j = 1; j < n; j++)
+            a0 += AS_V4_SPLAT(bv[j]) * AS_V4(T + (size_t)j * rl + k);
+        AS_V4(out + k) = a0;
     }
 }
 

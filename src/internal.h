@@ -14,6 +14,24 @@
 #define AS_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define AS_XSTR(x) #x
 #define AS_STR(x) AS_XSTR(x)
+/* A loop kernel compiled twice, for AVX2 and for any x86-64, the one the
+ * CPU can run picked at load time (an ifunc); elsewhere compiled once.
+ * Only for kernels whose lanes do what the scalar code does, in its
+ * order (-std=c11 contracts nothing into FMA): the same bits either way. */
+#if defined(__x86_64__) && defined(__GNUC__)
+#define AS_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define AS_AVX2_CLONES
+#endif
+/* Four doubles in one vector (GCC's vector extension: SSE2 pairs, or one
+ * AVX register in an AVX2 clone), and the same at any double's address,
+ * for loads and stores: AS_V4(p) = a vector at p. */
+typedef double as__v4d __attribute__((vector_size(4 * sizeof(double))));
+typedef double as__v4du
+    __attribute__((vector_size(4 * sizeof(double)), aligned(8), may_alias));
+#define AS_V4(p) (*(as__v4du *)(p))
+/* A vector of four x. */
+#define AS_V4_SPLAT(x) ((as__v4d){(x), (x), (x), (x)})
 
 /* ---- errors (error.c) ---- */
 

@@ -666,32 +666,28 @@ static void set_real(void *p, size_t i, size_t real, double v)
 /* One column of the tables in double: h[jk] = sum_i b_i g[i][jk] and hu
  * with db, g's n rows of m reals each. Row by row, so that the inner
  * loops run over contiguous reals (the sums in the order of the general
- * loop below, the same bits), four at a time for the compiler's
- * straight-line vectorizer: the Barth decic scene's column tables 147 ->
- * 66 M instructions. */
-static void columns_double(int m, int n, const double *restrict b,
-                           const double *restrict db,
-                           const double *restrict g, double *restrict h,
-                           double *restrict hu)
+ * loop below, the same bits), four at a time in one vector (AVX2 where
+ * the CPU has it): the Barth decic scene's column tables 147 -> 66 M
+ * instructions with SSE2. */
+AS_AVX2_CLONES static void columns_double(int m, int n,
+                                          const double *restrict b,
+                                          const double *restrict db,
+                                          const double *restrict g,
+                                          double *restrict h,
+                                          double *restrict hu)
 {
     assert(m % 4 == 0); /* rows of as__plan_row_len reals */
-    for (int jk = 0; jk < m; jk++) {
-        h[jk] = 0 + b[0] * g[jk];
-        hu[jk] = 0 + db[0] * g[jk];
+    for (int jk = 0; jk < m; jk += 4) {
+        AS_V4(h + jk) = 0 + AS_V4_SPLAT(b[0]) * AS_V4(g + jk);
+        AS_V4(hu + jk) = 0 + AS_V4_SPLAT(db[0]) * AS_V4(g + jk);
     }
     for (int i = 1; i < n; i++) {
         const double *gi = g + (size_t)i * m;
-        double bi = b[i], dbi = db[i];
-        /* four at a time, for the compiler's straight-line vectorizer */
+        as__v4d bi = AS_V4_SPLAT(b[i]), dbi = AS_V4_SPLAT(db[i]);
         for (int jk = 0; jk < m; jk += 4) {
-            h[jk] += bi * gi[jk];
-            h[jk + 1] += bi * gi[jk + 1];
-            h[jk + 2] += bi * gi[jk + 2];
-            h[jk + 3] += bi * gi[jk + 3];
-            hu[jk] += dbi * gi[jk];
-            hu[jk + 1] += dbi * gi[jk + 1];
-            hu[jk + 2] += dbi * gi[jk + 2];
-            hu[jk + 3] += dbi * gi[jk + 3];
+            as__v4d gv = AS_V4(gi + jk);
+            AS_V4(h + jk) += bi * gv;
+            AS_V4(hu + jk) += dbi * gv;
         }
     }
 }
