@@ -32,6 +32,16 @@ typedef double as__v4du
 #define AS_V4(p) (*(as__v4du *)(p))
 /* A vector of four x. */
 #define AS_V4_SPLAT(x) ((as__v4d){(x), (x), (x), (x)})
+/* AS_FOR4(i, n, V, S): V for i = 0, 4, 8, ... while i + 4 <= n (the
+ * vector statement for i .. i + 3), then S for each i left below n. */
+#define AS_FOR4(i, n, V, S)                                                   \
+    do {                                                                      \
+        int i = 0;                                                            \
+        for (; i + 4 <= (n); i += 4)                                          \
+            V;                                                                \
+        for (; i < (n); i++)                                                  \
+            S;                                                                \
+    } while (0)
 
 /* ---- errors (error.c) ---- */
 

@@ -74,12 +74,13 @@ static void bernstein_weights(int d, double *w)
     }
 }
 
-/* o[k] += a c[k] for k < len. */
-static void add_scaled(double *restrict o, double a, const double *restrict c,
-                       int len)
+/* o[k] += a c[k] for k < len, four k at a time (AVX2 in the clones of
+ * the bernstein_* below where the CPU has it; the same bits). */
+static inline void add_scaled(double *restrict o, double a,
+                              const double *restrict c, int len)
 {
-    for (int k = 0; k < len; k++)
-        o[k] += a * c[k];
+    as__v4d va = AS_V4_SPLAT(a);
+    AS_FOR4(k, len, AS_V4(o + k) += va * AS_V4(c + k), o[k] += a * c[k]);
 }
 
 /* Monomial -> Bernstein coefficients of degree d along each axis of the
@@ -89,8 +90,9 @@ static void add_scaled(double *restrict o, double a, const double *restrict c,
  * highest monomial. Along x the lines (j, k) hold monomials up to
  * d - j - k (the other entries of o are left 0); once x is converted,
  * along y the lines (i, k) up to d - k; along z all. */
-static void bernstein_x(int d, const double *w, const double *restrict c,
-                        double *restrict o)
+AS_AVX2_CLONES static void bernstein_x(int d, const double *w,
+                                       const double *restrict c,
+                                       double *restrict o)
 {
     int n = d + 1;
     size_t n2 = (size_t)n * n;
@@ -102,8 +104,9 @@ static void bernstein_x(int d, const double *w, const double *restrict c,
                            c + u * n2 + j * n, d - u - j + 1);
 }
 
-static void bernstein_y(int d, const double *w, const double *restrict c,
-                        double *restrict o)
+AS_AVX2_CLONES static void bernstein_y(int d, const double *w,
+                                       const double *restrict c,
+                                       double *restrict o)
 {
     int n = d + 1;
     size_t n2 = (size_t)n * n;
@@ -115,8 +118,9 @@ static void bernstein_y(int d, const double *w, const double *restrict c,
                            d - u + 1);
 }
 
-static void bernstein_z(int d, const double *wt, const double *restrict c,
-                        double *restrict o)
+AS_AVX2_CLONES static void bernstein_z(int d, const double *wt,
+                                       const double *restrict c,
+                                       double *restrict o)
 {
     int n = d + 1;
     size_t lines = (size_t)n * n;
@@ -124,11 +128,8 @@ static void bernstein_z(int d, const double *wt, const double *restrict c,
     for (size_t r = 0; r < lines; r++) {
         const double *cl = c + r * n;
         double *ol = o + r * n;
-        for (int u = 0; u <= d; u++) {
-            const double cu = cl[u], *wu = wt + u * n;
-            for (int t = u; t <= d; t++)
-                ol[t] += wu[t] * cu;
-        }
+        for (int u = 0; u <= d; u++)
+            add_scaled(ol + u, cl[u], wt + u * n + u, d - u + 1);
     }
 }
 

@@ -73,54 +73,64 @@ size_t as__program_work_size(const as_program *p)
     return (size_t)(p->max_stack + p->nslots) * AS_PROGRAM_BATCH;
 }
 
-static void powi(double *v, int n, int e)
+/* The batch loops run four points at a time in one vector (AVX2 where
+ * the CPU has it: as__program_eval's clones), then one at a time
+ * (AS_FOR4); each lane does what the scalar loop does, so the values are
+ * the same bits. */
+#define FOR4 AS_FOR4
+
+/* v[i]^e by squaring: the same multiplications in every lane. */
+static inline void powi(double *v, int n, int e)
 {
-    for (int i = 0; i < n; i++) {
-        double b = v[i], r = 1;
-        int k = e;
-        while (k) {
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        as__v4d b = AS_V4(v + i), r = AS_V4_SPLAT(1.0);
+        for (int k = e; k; k >>= 1) {
             if (k & 1)
                 r *= b;
             b *= b;
-            k >>= 1;
+        }
+        AS_V4(v + i) = r;
+    }
+    for (; i < n; i++) {
+        double b = v[i], r = 1;
+        for (int k = e; k; k >>= 1) {
+            if (k & 1)
+                r *= b;
+            b *= b;
         }
         v[i] = r;
     }
 }
 
 /* top[i] op= v[i] for the binary operation op (ADD, SUB or MUL). */
-static void apply_binary(int op, double *top, const double *v, int n)
+static inline void apply_binary(int op, double *top, const double *v, int n)
 {
     switch (op) {
     case AS_OP_ADD:
-        for (int i = 0; i < n; i++)
-            top[i] += v[i];
+        FOR4(i, n, AS_V4(top + i) += AS_V4(v + i), top[i] += v[i]);
         break;
     case AS_OP_SUB:
-        for (int i = 0; i < n; i++)
-            top[i] -= v[i];
+        FOR4(i, n, AS_V4(top + i) -= AS_V4(v + i), top[i] -= v[i]);
         break;
     default:
-        for (int i = 0; i < n; i++)
-            top[i] *= v[i];
+        FOR4(i, n, AS_V4(top + i) *= AS_V4(v + i), top[i] *= v[i]);
         break;
     }
 }
 
-static void apply_binary_const(int op, double *top, double c, int n)
+static inline void apply_binary_const(int op, double *top, double c, int n)
 {
+    as__v4d vc = AS_V4_SPLAT(c);
     switch (op) {
     case AS_OP_ADD:
-        for (int i = 0; i < n; i++)
-            top[i] += c;
+        FOR4(i, n, AS_V4(top + i) += vc, top[i] += c);
         break;
     case AS_OP_SUB:
-        for (int i = 0; i < n; i++)
-            top[i] -= c;
+        FOR4(i, n, AS_V4(top + i) -= vc, top[i] -= c);
         break;
     default:
-        for (int i = 0; i < n; i++)
-            top[i] *= c;
+        FOR4(i, n, AS_V4(top + i) *= vc, top[i] *= c);
         break;
     }
 }
@@ -130,9 +140,10 @@ static int is_binary(int op)
     return op == AS_OP_ADD || op == AS_OP_SUB || op == AS_OP_MUL;
 }
 
-void as__program_eval(const as_program *p, int n, const double *x,
-                      const double *y, const double *z, double *work,
-                      double *out)
+AS_AVX2_CLONES void as__program_eval(const as_program *p, int n,
+                                     const double *x, const double *y,
+                                     const double *z, double *work,
+                                     double *out)
 {
     const int B = AS_PROGRAM_BATCH;
     double *slots = work + (size_t)p->max_stack * B;
@@ -175,23 +186,13 @@ void as__program_eval(const as_program *p, int n, const double *x,
             sp--;
             break;
         case AS_OP_ADD:
-            for (int i = 0; i < n; i++)
-                top[i - B] += top[i];
-            sp--;
-            break;
         case AS_OP_SUB:
-            for (int i = 0; i < n; i++)
-                top[i - B] -= top[i];
-            sp--;
-            break;
         case AS_OP_MUL:
-            for (int i = 0; i < n; i++)
-                top[i - B] *= top[i];
+            apply_binary(p->ops[o].op, top - B, top, n);
             sp--;
             break;
         case AS_OP_NEG:
-            for (int i = 0; i < n; i++)
-                top[i] = -top[i];
+            FOR4(i, n, AS_V4(top + i) = -AS_V4(top + i), top[i] = -top[i]);
             break;
         case AS_OP_POW:
             powi(top, n, arg);

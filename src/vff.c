@@ -21,19 +21,31 @@ size_t as_vff_work_size(const as_equation *eq)
 
 /* out[c][x][y] = sum_k inv[c][k] in[x][y][k]: inv along the last axis,
  * which then becomes the first. Applying it three times applies inv along
- * every axis and restores the order. */
-static void apply_last_axis_rotate(int n, const double *inv, const double *in,
-                                   double *out)
+ * every axis and restores the order. Four c at a time, one sum in each
+ * lane of a vector (AVX2 where the CPU has it), each in the order of k
+ * from 0 as one c at a time: the same bits, with four chains of additions
+ * in flight instead of one. */
+AS_AVX2_CLONES static void apply_last_axis_rotate(int n, const double *inv,
+                                                  const double *in,
+                                                  double *out)
 {
+    enum { NP = (AS_MAX_DEGREE + 1 + 3) / 4 * 4 };
+    double invt[(AS_MAX_DEGREE + 1) * NP]; /* invt[k][c] = inv[c][k] */
+    int np = (n + 3) / 4 * 4;
+    for (int k = 0; k < n; k++)
+        for (int c = 0; c < np; c++)
+            invt[k * np + c] = c < n ? inv[(size_t)c * n + k] : 0;
+    size_t nn = (size_t)n * n;
     for (int x = 0; x < n; x++)
         for (int y = 0; y < n; y++) {
             const double *row = in + ((size_t)x * n + y) * n;
-            for (int c = 0; c < n; c++) {
-                const double *ic = inv + (size_t)c * n;
-                double s = 0;
+            double *o = out + (size_t)x * n + y;
+            for (int c = 0; c < n; c += 4) {
+                as__v4d s = AS_V4_SPLAT(0.0);
                 for (int k = 0; k < n; k++)
-                    s += ic[k] * row[k];
-                out[((size_t)c * n + x) * n + y] = s;
+                    s += AS_V4_SPLAT(row[k]) * AS_V4(invt + k * np + c);
+                for (int l = 0; l < 4 && c + l < n; l++)
+                    o[(size_t)(c + l) * nn] = s[l];
             }
         }
 }
