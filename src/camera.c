@@ -435,8 +435,8 @@ int as_clip_interval(const as_clip *clip_in, const double n[3],
         if (A == 0 || disc < 0)
             return 0;
         double sq = sqrt(disc);
-        a = fmax(a, (-B - sq) / A);
-        b = fmin(b, (-B + sq) / A);
+        a = as__fmax(a, (-B - sq) / A);
+        b = as__fmin(b, (-B + sq) / A);
     } else if (clip.kind == AS_CLIP_BOX) {
         for (int i = 0; i < 3; i++) {
             if (d[i] == 0) {
@@ -446,8 +446,8 @@ int as_clip_interval(const as_clip *clip_in, const double n[3],
             }
             double t0 = (clip.lo[i] - n[i]) / d[i];
             double t1 = (clip.hi[i] - n[i]) / d[i];
-            a = fmax(a, fmin(t0, t1));
-            b = fmin(b, fmax(t0, t1));
+            a = as__fmax(a, as__fmin(t0, t1));
+            b = as__fmin(b, as__fmax(t0, t1));
         }
     }
     *w0 = a;

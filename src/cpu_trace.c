@@ -86,8 +86,8 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r);
 }
 
-/* The smaller and larger of two finite numbers: comparisons, where fmin
- * and fmax are calls in this build (for their NaN rules). */
+/* The smaller and larger of two finite numbers: comparisons (as__fmin
+ * and as__fmax keep fmin's and fmax's NaN rules where a NaN may come). */
 static inline double dmin(double a, double b)
 {
     return b < a ? b : a;
@@ -269,7 +269,7 @@ static double exclusion_near(int d, const double *c, double e, double hi)
             idx *= 2;
             continue;
         }
-        near = fmin(near, min_abs(d + 1, p) / e);
+        near = as__fmin(near, min_abs(d + 1, p) / e);
         while (idx & 1u) {
             idx >>= 1;
             level--;
@@ -289,8 +289,8 @@ static double root_spread(int d, const double *c, double s, double err,
     double h = 1.0 / 64, dc[NMAX];
     deriv(d, c, dc);
     double d1 = fabs(eval(d - 1, dc, s));
-    double d2 = fabs(eval(d - 1, dc, fmin(s + h, 1)) -
-                     eval(d - 1, dc, fmax(s - h, 0))) / (2 * h);
+    double d2 = fabs(eval(d - 1, dc, as__fmin(s + h, 1)) -
+                     eval(d - 1, dc, as__fmax(s - h, 0))) / (2 * h);
     *quad = d2 * err >= 0.1 * d1 * d1;
     if (d2 * err < 1e-3 * d1 * d1)
         return err / d1;
@@ -358,7 +358,7 @@ static int converged(double x, double prev, double step, double tol)
     double d = fabs(x - prev);
     if (!(prev >= 0) || !(d <= 1e-4))
         return 0;
-    double ratio = step != 0 ? fmin(d / fabs(step), 0.99) : 0;
+    double ratio = step != 0 ? as__fmin(d / fabs(step), 0.99) : 0;
     return d * ratio / (1 - ratio) <= tol;
 }
 
@@ -613,12 +613,13 @@ static int ray_uncertain(int d, const double *c, const search *S, double ta,
         if (quad && sp * wper > UNC_SPREAD)
             return 1;
         double g = UNC_GAP / wper;
-        if (eval(d, S->cr, fmax(s - g, 0)) * eval(d, S->cr, fmin(s + g, 1)) >
+        if (eval(d, S->cr, as__fmax(s - g, 0)) *
+                eval(d, S->cr, as__fmin(s + g, 1)) >
             0)
             return 1;
         if (!sign_change(d, S->cl))
             return 0;
-        hi = s - fmin(fmax(4 * sp, UNC_DW / wper), UNC_GAP / wper);
+        hi = s - as__fmin(as__fmax(4 * sp, UNC_DW / wper), UNC_GAP / wper);
         if (hi <= 0)
             return 0;
     }
@@ -765,10 +766,18 @@ static int shade_hit(const frame_in *F, const float *sl, double px,
     return 1;
 }
 
+/* lrintf(255 fminf(1, fmaxf(0, c))) per channel without the three
+ * library calls: the clamp sends NaN to 0 as fmaxf does, and adding 2^23
+ * rounds a float in [0, 255] to an integer, ties to even, as lrintf does
+ * in the default rounding mode (the same bytes; 5% of the Barth sextic's
+ * frame were those calls). */
 static void put_rgba(uint8_t *px, const float rgba[4])
 {
-    for (int i = 0; i < 4; i++)
-        px[i] = (uint8_t)lrintf(255 * fminf(1, fmaxf(0, rgba[i])));
+    for (int i = 0; i < 4; i++) {
+        float v = rgba[i] > 0 ? rgba[i] : 0;
+        v = 255 * (v < 1 ? v : 1);
+        px[i] = (uint8_t)((v + 8388608.0f) - 8388608.0f);
+    }
 }
 
 /* The first root of c on [ta, tb] (slab t), or -1, and the search's

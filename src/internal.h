@@ -14,6 +14,20 @@
 #define AS_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define AS_XSTR(x) #x
 #define AS_STR(x) AS_XSTR(x)
+/* fmin and fmax, NaN rules and all (a NaN operand gives the other one),
+ * inline where the library's are calls: what glibc's x86-64 code
+ * returns, the second operand where the two compare equal (so signed
+ * zeros come out the same too). For the per-pixel code. */
+static inline double as__fmin(double a, double b)
+{
+    return a < b || isnan(b) ? a : b;
+}
+
+static inline double as__fmax(double a, double b)
+{
+    return a > b || isnan(b) ? a : b;
+}
+
 /* A loop kernel compiled twice, for AVX2 and for any x86-64, the one the
  * CPU can run picked at load time (an ifunc); elsewhere compiled once.
  * Only for kernels whose lanes do what the scalar code does, in its

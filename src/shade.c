@@ -63,15 +63,17 @@ void as__shade_lit(const as_style *st, const double (*L)[3],
         for (int i = 0; i < 3; i++)
             H[i] = L[l][i] + view[i];
         as__normalize(H);
-        double nl = fmax(0, as__dot(n, L[l]));
-        double nh = nl > 0 ? pow(fmax(0, as__dot(n, H)), st->shininess) : 0;
+        double nl = as__fmax(0, as__dot(n, L[l]));
+        double nh =
+            nl > 0 ? pow(as__fmax(0, as__dot(n, H)), st->shininess) : 0;
         for (int i = 0; i < 3; i++) {
             diff[i] += nl * li->color[i];
             spec[i] += nh * li->color[i];
         }
     }
     for (int i = 0; i < 3; i++)
-        rgb[i] = (float)fmin(1, base[i] * diff[i] + st->specular * spec[i]);
+        rgb[i] =
+            (float)as__fmin(1, base[i] * diff[i] + st->specular * spec[i]);
 }
 
 void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
