@@ -186,8 +186,16 @@ $(MODULE): $(EXACT_OBJS) $(BUILD)/src/exact_host.o
 	$(Q)$(LINK) -shared -Wl,-Bsymbolic $(MODULE_DEFS) $^ $(FLINT_LIBS) -lm \
 	    -lpthread $(LDLIBS) -o $@
 
-# Where an installed library looks for the module last.
-$(BUILD)/src/exact_module.o: AS_CFLAGS += -DAS_EXACT_MODULE_DIR='"$(LIBDIR)/algsurf"'
+# Where an installed library looks for the module last: LIBDIR/algsurf,
+# in a generated header that changes (and so rebuilds the library) only
+# when LIBDIR does, also when it is first given to make install.
+$(BUILD)/gen/module_dir.h: FORCE
+	@mkdir -p $(dir $@)
+	@echo '#define AS_EXACT_MODULE_DIR "$(LIBDIR)/algsurf"' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(BUILD)/src/exact_module.o: $(BUILD)/gen/module_dir.h
+.PHONY: FORCE
+FORCE:
 # A program is built with the module beside it, which it finds there.
 $(PROGS): | $(MODULE)
 
@@ -298,6 +306,7 @@ fuzz-run: $(FUZZ_BINS)
 	        failed=1; \
 	done; exit $$failed
 
+$(FUZZ_BUILD)/src/exact_module.o: $(BUILD)/gen/module_dir.h
 $(FUZZ_BUILD)/src/%.o: src/%.c
 	@mkdir -p $(dir $@)
 	@echo "  CC      $< (fuzz)"

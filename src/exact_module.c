@@ -23,9 +23,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#ifndef AS_EXACT_MODULE_DIR
-#define AS_EXACT_MODULE_DIR "/usr/local/lib/algsurf"
-#endif
+#include "module_dir.h" /* AS_EXACT_MODULE_DIR, from the Makefile's LIBDIR */
 
 /* Defined where the module's objects are linked in (exact_api.c). */
 extern const as__exact_api as__exact_builtin __attribute__((weak));

@@ -140,10 +140,12 @@ static int is_binary(int op)
     return op == AS_OP_ADD || op == AS_OP_SUB || op == AS_OP_MUL;
 }
 
-AS_AVX2_CLONES void as__program_eval(const as_program *p, int n,
-                                     const double *x, const double *y,
-                                     const double *z, double *work,
-                                     double *out)
+/* as__program_eval's body, in clones (static: a clone's callers must see
+ * its attribute, and only this file's do). */
+AS_AVX2_CLONES static void program_eval(const as_program *p, int n,
+                                        const double *x, const double *y,
+                                        const double *z, double *work,
+                                        double *out)
 {
     const int B = AS_PROGRAM_BATCH;
     double *slots = work + (size_t)p->max_stack * B;
@@ -200,4 +202,11 @@ AS_AVX2_CLONES void as__program_eval(const as_program *p, int n,
         }
     }
     memcpy(out, work, (size_t)n * sizeof *out);
+}
+
+void as__program_eval(const as_program *p, int n, const double *x,
+                      const double *y, const double *z, double *work,
+                      double *out)
+{
+    program_eval(p, n, x, y, z, work, out);
 }
