@@ -32,9 +32,14 @@ static inline double as__fmax(double a, double b)
  * CPU can run picked at load time (an ifunc); elsewhere compiled once.
  * Only for kernels whose lanes do what the scalar code does, in its
  * order (-std=c11 contracts nothing into FMA): the same bits either way. */
-#if defined(__x86_64__) && defined(__GNUC__)
+#ifndef AS_AVX2_CLONES /* -DAS_AVX2_CLONES= builds the SSE2 code alone */
+#if defined(__x86_64__) && defined(__GLIBC__) && defined(__has_attribute)
+#if __has_attribute(target_clones) /* GCC 6, clang 14; ifuncs need glibc */
 #define AS_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
-#else
+#endif
+#endif
+#endif
+#ifndef AS_AVX2_CLONES
 #define AS_AVX2_CLONES
 #endif
 /* Four doubles in one vector (GCC's vector extension: SSE2 pairs, or one
