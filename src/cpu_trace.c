@@ -213,6 +213,7 @@ static void keep_left(int d, double *c, double t)
 {
     double s = 1 - t;
     for (int r = 1; r <= d; r++)
+#pragma GCC unroll 4
         for (int i = d; i >= r; i--)
             c[i] = s * c[i - 1] + t * c[i];
 }
@@ -221,6 +222,7 @@ static void keep_right(int d, double *c, double t)
 {
     double s = 1 - t;
     for (int r = 1; r <= d; r++)
+#pragma GCC unroll 4
         for (int i = 0; i <= d - r; i++)
             c[i] = s * c[i] + t * c[i + 1];
 }
@@ -231,6 +233,7 @@ static void split(int d, double *c, double t, double *l)
     double s = 1 - t;
     for (int r = 0; r <= d; r++) {
         l[r] = c[0];
+#pragma GCC unroll 4
         for (int i = 0; i < d - r; i++)
             c[i] = s * c[i] + t * c[i + 1];
     }
