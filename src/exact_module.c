@@ -98,6 +98,18 @@ static void list_add(char *buf, size_t cap, const char *item)
     memcpy(buf + n, item, m + 1);
 }
 
+/* Open the module at path if the file is there (1, opened or not); else
+ * add path to the list of places tried. */
+static int try_at(const char *path, char *tried, size_t cap)
+{
+    if (access(path, F_OK) == 0) {
+        open_at(path);
+        return 1;
+    }
+    list_add(tried, cap, path);
+    return 0;
+}
+
 static void module_find(void)
 {
     if (&as__exact_builtin) {
@@ -109,26 +121,17 @@ static void module_find(void)
         open_at(env);
         return;
     }
-    char dir[PATH_MAX] = "", path[3 * PATH_MAX], tried[3 * PATH_MAX] = "";
-    const char *where[] = {"%s/" AS__EXACT_MODULE,
-                           "%s/algsurf/" AS__EXACT_MODULE,
-                           "%s/../lib/algsurf/" AS__EXACT_MODULE};
-    int have_dir = code_dir(dir);
-    for (size_t i = 0; i <= sizeof where / sizeof *where; i++) {
-        if (i < sizeof where / sizeof *where) {
-            if (!have_dir)
-                continue;
-            snprintf(path, sizeof path, where[i], dir);
-        } else {
-            snprintf(path, sizeof path, "%s/" AS__EXACT_MODULE,
-                     AS_EXACT_MODULE_DIR);
+    char dir[PATH_MAX], path[3 * PATH_MAX], tried[3 * PATH_MAX] = "";
+    static const char *const beside[] = {"", "/algsurf", "/../lib/algsurf"};
+    if (code_dir(dir))
+        for (size_t i = 0; i < sizeof beside / sizeof *beside; i++) {
+            snprintf(path, sizeof path, "%s%s/" AS__EXACT_MODULE, dir,
+                     beside[i]);
+            if (try_at(path, tried, sizeof tried))
+                return;
         }
-        if (access(path, F_OK) == 0) {
-            open_at(path);
-            return;
-        }
-        list_add(tried, sizeof tried, path);
-    }
+    if (try_at(AS_EXACT_MODULE_DIR "/" AS__EXACT_MODULE, tried, sizeof tried))
+        return;
     snprintf(module_error, sizeof module_error,
              "the certified module " AS__EXACT_MODULE " was not found "
              "(tried %s; ALGSURF_EXACT_MODULE may name it)", tried);

@@ -77,7 +77,6 @@ size_t as__program_work_size(const as_program *p)
  * the CPU has it: as__program_eval's clones), then one at a time
  * (AS_FOR4); each lane does what the scalar loop does, so the values are
  * the same bits. */
-#define FOR4 AS_FOR4
 
 /* v[i]^e by squaring: the same multiplications in every lane. */
 static inline void powi(double *v, int n, int e)
@@ -108,13 +107,13 @@ static inline void apply_binary(int op, double *top, const double *v, int n)
 {
     switch (op) {
     case AS_OP_ADD:
-        FOR4(i, n, AS_V4(top + i) += AS_V4(v + i), top[i] += v[i]);
+        AS_FOR4(i, n, AS_V4(top + i) += AS_V4(v + i), top[i] += v[i]);
         break;
     case AS_OP_SUB:
-        FOR4(i, n, AS_V4(top + i) -= AS_V4(v + i), top[i] -= v[i]);
+        AS_FOR4(i, n, AS_V4(top + i) -= AS_V4(v + i), top[i] -= v[i]);
         break;
     default:
-        FOR4(i, n, AS_V4(top + i) *= AS_V4(v + i), top[i] *= v[i]);
+        AS_FOR4(i, n, AS_V4(top + i) *= AS_V4(v + i), top[i] *= v[i]);
         break;
     }
 }
@@ -124,13 +123,13 @@ static inline void apply_binary_const(int op, double *top, double c, int n)
     as__v4d vc = AS_V4_SPLAT(c);
     switch (op) {
     case AS_OP_ADD:
-        FOR4(i, n, AS_V4(top + i) += vc, top[i] += c);
+        AS_FOR4(i, n, AS_V4(top + i) += vc, top[i] += c);
         break;
     case AS_OP_SUB:
-        FOR4(i, n, AS_V4(top + i) -= vc, top[i] -= c);
+        AS_FOR4(i, n, AS_V4(top + i) -= vc, top[i] -= c);
         break;
     default:
-        FOR4(i, n, AS_V4(top + i) *= vc, top[i] *= c);
+        AS_FOR4(i, n, AS_V4(top + i) *= vc, top[i] *= c);
         break;
     }
 }
@@ -194,7 +193,7 @@ AS_AVX2_CLONES static void program_eval(const as_program *p, int n,
             sp--;
             break;
         case AS_OP_NEG:
-            FOR4(i, n, AS_V4(top + i) = -AS_V4(top + i), top[i] = -top[i]);
+            AS_FOR4(i, n, AS_V4(top + i) = -AS_V4(top + i), top[i] = -top[i]);
             break;
         case AS_OP_POW:
             powi(top, n, arg);
