@@ -737,6 +737,14 @@ static void columns_body(void *arg, int worker, size_t begin, size_t end)
     (void)worker;
     for (size_t s = begin; s < end; s++) {
         const float *sl = p->slots + AS_PLAN_SLOT_FLOATS * s;
+        if (sl[4] >= AS_SLAB_EMPTY_W0) {
+            /* an empty slot's g is zero (fill_slot), and so are its
+             * tables: no need to sum them (the decic's frame has 48 of
+             * 100) */
+            memset(h + s * per_cols * p->real, 0, per_cols * p->real);
+            memset(hu + s * per_cols * p->real, 0, per_cols * p->real);
+            continue;
+        }
         column_tables(p->deg, (char *)p->g + s * per_slot * p->real,
                       sl[1] - sl[0], p->tw, p->real,
                       h + s * per_cols * p->real, hu + s * per_cols * p->real);
