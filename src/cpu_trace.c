@@ -1285,6 +1285,23 @@ static int caster_levels(int d)
     return d <= 6 ? 5 : 3;
 }
 
+/* Screen tiles per side where the caller asks for none: fewer than the
+ * GL renderer's, whose float needs small tiles. In double one form of the
+ * whole view stays well inside its error bound up to degree 12 (a few
+ * pixels in doubt, traced again from f), and every tile costs its slabs'
+ * forms and column tables; the octree's pixel blocks do the culling that
+ * small tiles did. From degree 13 the error grows with a tile's extent:
+ * Chmutov 16 in a sphere of radius 3 at 512^2 (unsplit slabs) leaves
+ * 9486 pixels in doubt with 4 tiles, 1239 with 6, 276 with 8; above
+ * degree 16 the plan's own count. Whole processes at 512^2, 2 cores
+ * (docs/DESIGN.md, "The caster's tiles and slabs"). */
+static int caster_tiles(int d)
+{
+    if (d <= 12)
+        return 1;
+    return d <= 16 ? 6 : 0;
+}
+
 as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
                                int width, int height,
                                const as_render_opts *opts, uint8_t *rgba,
@@ -1311,12 +1328,14 @@ as_status as_cpu_renderer_draw(as_cpu_renderer *r, const as_scene *scene,
                         width, height);
     ensure_pool(r, o.threads);
     double t0 = now_ms();
-    as_plan_opts po = {.tiles = o.tiles, .slabs = o.slabs,
+    int deg = as_equation_degree(scene->eq);
+    as_plan_opts po = {.tiles = o.tiles ? o.tiles : caster_tiles(deg),
+                       .slabs = o.slabs,
                        .precision = AS_PRECISION_DOUBLE,
                        .coeffs = AS_COEFFS_COLUMNS_CPU, .pool = r->pool,
                        .draft = o.draft,
-                       .max_levels = caster_levels(as_equation_degree(
-                           scene->eq))};
+                       .max_levels = caster_levels(deg),
+                       .skip_float_splits = 1};
     st = as__plan_frame(&r->plan, scene->eq, &fr, &scene->clip, &po);
     stats.t_setup_ms = now_ms() - t0;
     if (st == AS_OK) {

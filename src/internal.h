@@ -594,6 +594,9 @@ typedef struct as_plan_opts {
                                  (as_render_opts.draft)                   */
     int max_levels;           /* nonzero: the octree gets at most this many
                                  levels (the CPU ray caster's choice)     */
+    int skip_float_splits;    /* nonzero, in double: slabs are not split
+                                 by float's rules below degree 17 (the CPU
+                                 ray caster's choice; plan.c)             */
 } as_plan_opts;
 
 /* One worker's scratch for the tiles' slabs (plan.c): the VFF's work
@@ -649,6 +652,7 @@ typedef struct as_plan {
     void *h;
     as_coeff_path coeffs;
     as_precision precision; /* FLOAT or DOUBLE: what the frame is drawn in */
+    int skip_float_splits;  /* as_plan_opts.skip_float_splits, in double   */
     /* The planning part of the frame's statistics: tiles_total,
      * tiles_active, slabs, slabs_empty, slabs_split, octree_cells,
      * vff_max_coef, vff_max_err, precision (the timings stay zero). */

@@ -266,12 +266,21 @@ static int popcount16(unsigned m)
  * Below degree 10 the rays in doubt are mostly grazing ones, which no
  * split helps, and the pixel re-trace is cheaper than more slabs
  * (docs/DESIGN.md). *hits: the sample rays that hit here (0 where not
- * traced). */
-static int split_again(int d, const double *g, const as_slab_est *e,
-                       unsigned resolved, unsigned *hits)
+ * traced). Both tests are float's: with skip_float_splits (a frame in
+ * double) neither applies below degree FLOAT_SPLITS_FROM, where double's
+ * own bound (the slot's error) leaves about as few pixels in doubt
+ * unsplit as split (Chmutov 16 at 512^2 in the caster's 6 x 6 tiles: 1
+ * and 1) for half the set-up (docs/DESIGN.md, "The caster's tiles and
+ * slabs"); from there on they stay (Chmutov 24 unsplit leaves 63,498
+ * pixels in doubt, split 40,317). */
+#define FLOAT_SPLITS_FROM 17
+static int split_again(const as_plan *p, const double *g,
+                       const as_slab_est *e, unsigned resolved,
+                       unsigned *hits)
 {
+    int d = p->deg;
     *hits = 0;
-    if (!e->live)
+    if (!e->live || (p->skip_float_splits && d < FLOAT_SPLITS_FROM))
         return 0;
     return e->err > 0.1 * AS_FLOAT_POLY_ERR(d) ||
            (d >= 10 && popcount16(uncertain_rays(d, g, resolved, hits)) > 2);
@@ -362,7 +371,7 @@ static int tile_slabs(const as_plan *p, as__plan_scratch *s,
         pop = 1;
         hits = 0;
         if (ns < most && wb[k] - wa[k] > 1e-6 &&
-            split_again(d, s->gtmp, &e, resolved, &hits)) {
+            split_again(p, s->gtmp, &e, resolved, &hits)) {
             memmove(wa + k + 1, wa + k, (size_t)(ns - k) * sizeof *wa);
             memmove(wb + k + 1, wb + k, (size_t)(ns - k) * sizeof *wb);
             wb[k] = wa[k + 1] = 0.5 * (wa[k] + wb[k]);
@@ -786,6 +795,8 @@ as_status as__plan_frame(as_plan *p, const as_equation *eq,
         return st;
     as__tiles_fit(&frc, &clip, p->tx, p->ty, p->tiles);
     p->precision = choose_precision(&o);
+    p->skip_float_splits =
+        o.skip_float_splits && p->precision == AS_PRECISION_DOUBLE;
     p->stats.precision = p->precision;
     p->real = p->precision == AS_PRECISION_DOUBLE ? 8 : 4;
     if ((st = fit_to_octree(p, eq, &frc, &clip, o.whole_depth, o.draft,
