@@ -158,6 +158,11 @@ expect bad-script 1 surfaces/sphere.surf --script "$tmp/bad.script"
 grep -q "bad.script:2: unknown step 'rotat'" "$tmp/bad-script.err" ||
     bad "bad-script: the message does not name the line: $(cat "$tmp/bad-script.err")"
 expect idle-no-kiosk 1 surfaces/sphere.surf --idle-reset 1
+expect bad-backend 1 surfaces/sphere.surf --backend vulkan
+grep -q "auto, gl or cpu-fast, not 'vulkan'" "$tmp/bad-backend.err" ||
+    bad "bad-backend: the message does not list the names"
+expect float-caster 1 surfaces/sphere.surf --backend cpu-fast \
+    --precision float
 
 [ "$failed" -eq 0 ] && echo "cli_view: ok"
 exit "$failed"

@@ -268,7 +268,7 @@ for t in 0 1; do
     sed "s/NAME/$t/" "$tmp/f.script.in" >"$tmp/f$t.script.in"
     ALGSURF_NO_CACHE=1 MESA_SHADER_CACHE_DISABLE=true \
     ALGSURF_BUILD_THREADS=$t session "f$t" 640x480 \
-        "$top/surfaces/kummer.surf" --size 160x120
+        "$top/surfaces/kummer.surf" --size 160x120 --backend gl
 done
 grep -qx "build contexts: 0 made, 0 bound" "$tmp/f0.out" ||
     bad "serial build: $(cat "$tmp/f0.out")"
@@ -279,6 +279,45 @@ for k in 0 1; do
         same "frame $k built on a worker" "f$k-0" "f$k-1" 0 0 160 120
 done
 differ "the switch to the sphere" f0-1 f1-1 0 0 160 120
+
+# ---- G: who draws the frames. --backend gl and cpu-fast (the CPU ray
+# caster's frames shown in the window) draw the same picture; auto takes
+# the caster where the machine shows no GPU (no DRM render node, no NVIDIA
+# device); G (singular points, which only GL marks) hands the frames to
+# GL ----
+cat >"$tmp/g.script.in" <<'EOF'
+wait-refined
+ui off
+screenshot @T@/g-NAME.png
+print-backend
+key G
+wait-refined
+print-backend
+quit
+EOF
+for b in gl cpu-fast auto; do
+    sed "s/NAME/$b/" "$tmp/g.script.in" >"$tmp/g-$b.script.in"
+    session "g-$b" 640x480 "$top/surfaces/barth6.surf" --size 160x120 \
+        --backend "$b"
+done
+auto=cpu-fast
+for node in /dev/dri/renderD* /dev/nvidia0; do
+    [ -e "$node" ] && auto=gl
+done
+for b in gl cpu-fast auto; do
+    want=$b
+    [ "$b" = auto ] && want=$auto
+    [ "$(sed -n 1p "$tmp/g-$b.out")" = "backend: $want" ] ||
+        bad "--backend $b: the frame was drawn by" \
+            "'$(sed -n 1p "$tmp/g-$b.out")', not $want"
+    [ "$(sed -n 2p "$tmp/g-$b.out")" = "backend: gl" ] ||
+        bad "--backend $b with G: '$(sed -n 2p "$tmp/g-$b.out")', not gl"
+done
+if [ -f "$tmp/g-gl.png" ] && [ -f "$tmp/g-cpu-fast.png" ]; then
+    "$imgcmp" golden "$tmp/g-cpu-fast.png" "$tmp/g-gl.png" \
+        "$tmp/g-diff.png" >"$tmp/g-golden.out" ||
+        bad "the caster's frame and GL's differ: $(cat "$tmp/g-golden.out")"
+fi
 
 # ---- D: refusals that need a window ----
 # xexpect NAME STATUS WORD ARGS...: under Xvfb, the exit status and, for

@@ -2,6 +2,7 @@
 #include "cli.h"
 
 #include <ctype.h>
+#include <dirent.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -553,4 +554,33 @@ double cli_median(double *v, int n)
 {
     qsort(v, (size_t)n, sizeof *v, cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* ---- which renderer ---- */
+
+int cli_gpu_present(void)
+{
+    DIR *dir = opendir("/dev/dri");
+    int found = access("/dev/nvidia0", F_OK) == 0;
+    for (struct dirent *e; dir && !found && (e = readdir(dir));)
+        found = strncmp(e->d_name, "renderD", 7) == 0;
+    if (dir)
+        closedir(dir);
+    return found;
+}
+
+/* Up to this degree and pixel count, a single frame's whole process is
+ * quicker with the CPU ray caster than with llvmpipe (its GL context
+ * costs ~50 ms; per frame the two are about even), and a first picture
+ * with empty caches far quicker (no shaders to compile): with
+ * antialiasing on 2 cores 0.53-0.84x from degree 2 to 16 at 512^2,
+ * 0.81-0.96x at 800^2, 0.94-1.04x at 1024^2, 0.95x at degree 20 and
+ * 512^2 (docs/DESIGN.md, "The CPU ray caster"). */
+#define CASTER_MAX_DEGREE 16
+#define CASTER_MAX_PIXELS 800000
+
+int cli_caster_fits(const as_scene *s, int w, int h)
+{
+    return as_equation_degree(s->eq) <= CASTER_MAX_DEGREE &&
+           (double)w * h <= CASTER_MAX_PIXELS;
 }

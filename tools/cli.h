@@ -62,6 +62,15 @@ int cli_scene_operands(int argc, char **argv, cli_scene_opts *o);
 enum { CLI_NGL_BACKENDS = 5 };
 extern const char *const cli_gl_backends[CLI_NGL_BACKENDS];
 
+/* Whether the machine shows a GPU a driver could use: a DRM render node
+ * or an NVIDIA device. Without one, GL here is Mesa's llvmpipe on the
+ * same cores. */
+int cli_gpu_present(void);
+/* Whether scene s at w x h is within the degree and pixel count where,
+ * without a GPU, the CPU ray caster draws a frame sooner than llvmpipe
+ * (what --backend auto takes it for). */
+int cli_caster_fits(const as_scene *s, int w, int h);
+
 /* WxH, each side plain digits in 1..AS_MAX_IMAGE_SIDE; 1 if it is. */
 int cli_parse_size(const char *s, int *w, int *h);
 /* A whole number in lo..hi for option `opt`; 0 or EXIT_USAGE. */

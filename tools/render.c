@@ -2,7 +2,6 @@
  * camera) offscreen, on the GPU through EGL or OSMesa, or on the CPU. */
 #include "cli.h"
 
-#include <dirent.h>
 
 #include <assert.h>
 #include <getopt.h>
@@ -451,30 +450,6 @@ static void warn_precision(const options *o, const as_render_stats *st)
                  "drawn as misses", st->nonfinite_pixels);
 }
 
-/* Whether the machine shows a GPU a driver could use: a DRM render node
- * or an NVIDIA device. Without one, GL here is Mesa's llvmpipe on the
- * same cores. */
-static int gpu_present(void)
-{
-    DIR *dir = opendir("/dev/dri");
-    int found = access("/dev/nvidia0", F_OK) == 0;
-    for (struct dirent *e; dir && !found && (e = readdir(dir));)
-        found = strncmp(e->d_name, "renderD", 7) == 0;
-    if (dir)
-        closedir(dir);
-    return found;
-}
-
-/* Up to this degree and pixel count, a single frame's whole process is
- * quicker with the CPU ray caster than with llvmpipe (its GL context
- * costs ~50 ms; per frame the two are about even), and a first picture
- * with empty caches far quicker (no shaders to compile): with
- * antialiasing on 2 cores 0.53-0.84x from degree 2 to 16 at 512^2,
- * 0.81-0.96x at 800^2, 0.94-1.04x at 1024^2, 0.95x at degree 20 and
- * 512^2 (docs/DESIGN.md, "The CPU ray caster"). */
-#define CASTER_MAX_DEGREE 16
-#define CASTER_MAX_PIXELS 800000
-
 /* --backend auto (or none given): the CPU ray caster for a scene whose
  * frame it draws sooner than llvmpipe on a machine without a GPU, unless
  * an option asks for what only the GL renderer has (float, the
@@ -485,10 +460,9 @@ static void choose_backend(options *o, const as_scene *s, int w, int h)
     if (o->backend_named || o->cpu || o->exact || o->caster ||
         o->glsl_dir || o->debug || o->precond ||
         o->sc.precision == AS_PRECISION_FLOAT ||
-        as_equation_degree(s->eq) > CASTER_MAX_DEGREE ||
-        (double)w * h > CASTER_MAX_PIXELS)
+        !cli_caster_fits(s, w, h))
         return;
-    o->caster = !gpu_present();
+    o->caster = !cli_gpu_present();
 }
 
 /* llvmpipe bins a frame into 64x64 tiles, one tile per rasterizer thread

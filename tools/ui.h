@@ -32,6 +32,7 @@
     X(PFNGLBINDTEXTUREPROC, BindTexture)                                      \
     X(PFNGLACTIVETEXTUREPROC, ActiveTexture)                                  \
     X(PFNGLTEXIMAGE2DPROC, TexImage2D)                                        \
+    X(PFNGLTEXSUBIMAGE2DPROC, TexSubImage2D)                                  \
     X(PFNGLTEXPARAMETERIPROC, TexParameteri)                                  \
     X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays)                              \
     X(PFNGLDELETEVERTEXARRAYSPROC, DeleteVertexArrays)                        \

@@ -1,8 +1,10 @@
 /* algsurf-view: a live GLFW viewer. The library renders each frame into its
- * own offscreen target on the window's GL context; the viewer blits that
- * colour texture to the window, draws its widgets over it (view_overlay.c)
- * and re-renders only when something changed: at reduced resolution while
- * the view or a parameter moves, then once at full quality. */
+ * own offscreen target on the window's GL context (or, with the CPU ray
+ * caster, into memory that goes to a texture of the viewer's); the viewer
+ * blits that colour texture to the window, draws its widgets over it
+ * (view_overlay.c) and re-renders only when something changed: at reduced
+ * resolution while the view or a parameter moves, then once at full
+ * quality. */
 #include "view.h"
 #include "view_script.h"
 
@@ -34,6 +36,13 @@ static const char usage[] =
     "      --threads N         CPU threads for each frame's set-up and the\n"
     "                          double re-trace: 0 (default) one per CPU,\n"
     "                          1 to 64\n"
+    "  -b, --backend NAME      who draws the frames: auto (default), gl\n"
+    "                          (the GL renderer on the window's context)\n"
+    "                          or cpu-fast (the CPU ray caster, in double,\n"
+    "                          shown in the window); auto takes cpu-fast\n"
+    "                          on a machine without a GPU up to degree 16\n"
+    "                          and 800,000 pixels, unless --precision float\n"
+    "                          or G (singular points, GL only) asks for GL\n"
     "      --script FILE       run the steps of FILE (docs/FORMAT.md)\n"
     "      --kiosk             fullscreen exhibition mode: P saves nothing,\n"
     "                          [ and ] step through the gallery, only\n"
@@ -86,11 +95,24 @@ static int parse_double(const char *opt, const char *s, double lo, double hi,
     return 0;
 }
 
+static int parse_backend(const char *s, int *out)
+{
+    static const char *const names[] = {"auto", "gl", "cpu-fast"};
+    for (int i = 0; i < 3; i++)
+        if (strcmp(s, names[i]) == 0) {
+            *out = i; /* VIEW_AUTO, VIEW_GL, VIEW_CPU */
+            return 0;
+        }
+    return cli_fail(EXIT_USAGE, "--backend wants auto, gl or cpu-fast, not "
+                    "'%s'", s);
+}
+
 static int own_option(int c, view_opts *o)
 {
     enum { O_FRAMES = CLI_OPT_FREE, O_SHOT, O_SCRIPT, O_KIOSK, O_IDLE,
            O_MAXDEG, O_GALLERY, O_NOUI };
     switch (c) {
+    case 'b': return parse_backend(optarg, &o->backend);
     case O_FRAMES:
         return cli_parse_int("--frames", optarg, 1, 1000000, &o->frames);
     case O_SHOT: o->screenshot = optarg; return 0;
@@ -119,10 +141,12 @@ static int parse_args(int argc, char **argv, view_opts *o)
         {"max-degree", required_argument, 0, CLI_OPT_FREE + 5},
         {"gallery", required_argument, 0, CLI_OPT_FREE + 6},
         {"no-ui", no_argument, 0, CLI_OPT_FREE + 7},
+        {"backend", required_argument, 0, 'b'},
         {0, 0, 0, 0}};
     int c, r;
     opterr = 0;
-    while ((c = getopt_long(argc, argv, CLI_SHORTOPTS, longopts, NULL)) !=
+    while ((c = getopt_long(argc, argv, CLI_SHORTOPTS "b:", longopts,
+                            NULL)) !=
            -1) {
         if ((r = cli_scene_option(c, argv, usage, &o->sc)) == -1)
             r = own_option(c, o);
@@ -139,6 +163,9 @@ static int parse_args(int argc, char **argv, view_opts *o)
                         "together");
     if (o->idle_reset_min > 0 && !o->kiosk)
         return cli_fail(EXIT_USAGE, "--idle-reset is for --kiosk");
+    if (o->backend == VIEW_CPU && o->sc.precision == AS_PRECISION_FLOAT)
+        return cli_fail(EXIT_USAGE, "--precision float is the GL renderer's "
+                        "(the CPU ray caster draws in double)");
     return 0;
 }
 
@@ -477,7 +504,7 @@ int view_present(viewer *v, int with_ui)
     if (!fb_size(v, &w, &h) || !v->drawn_w)
         return 0;
     ui_gl *gl = &v->gl;
-    GLuint tex = as_renderer_color_texture(v->r);
+    GLuint tex = v->drawn_cpu ? v->cpu_tex : as_renderer_color_texture(v->r);
     gl->BindFramebuffer(GL_READ_FRAMEBUFFER, v->fbo);
     gl->FramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0,
                              GL_TEXTURE_2D, tex, 0);
@@ -522,10 +549,62 @@ static void adapt_scale(viewer *v, double ms, int w, int h)
     v->scale = fmax(lo, fmin(1, fmin(2 * v->scale, s)));
 }
 
+/* Whether a frame of fw x fh is the CPU ray caster's: with --backend
+ * cpu-fast, or auto on a machine without a GPU where the caster draws a
+ * frame sooner than llvmpipe (cli_caster_fits) and has no shaders to
+ * compile; never for what only GL draws (float, singular points). */
+static int use_caster(const viewer *v, int fw, int fh)
+{
+    if (v->mark_singular || v->opts.precision == AS_PRECISION_FLOAT ||
+        v->o->backend == VIEW_GL)
+        return 0;
+    return v->o->backend == VIEW_CPU ||
+           (!v->gpu && cli_caster_fits(&v->scene, fw, fh));
+}
+
+/* The caster's frame of fw x fh into cpu_tex, to be shown as the GL
+ * renderer's colour texture is (rows from the bottom in both). NULL, or
+ * what went wrong. */
+static const char *draw_caster(viewer *v, int fw, int fh,
+                               const as_render_opts *o)
+{
+    size_t bytes = (size_t)fw * fh * 4;
+    if (!v->caster && as_cpu_renderer_create(&v->caster) != AS_OK)
+        return as_error_message();
+    if (bytes > v->cpu_cap) {
+        uint8_t *p = realloc(v->cpu_rgba, bytes);
+        if (!p)
+            return "out of memory for the frame";
+        v->cpu_rgba = p;
+        v->cpu_cap = bytes;
+    }
+    if (as_cpu_renderer_draw(v->caster, &v->scene, fw, fh, o, v->cpu_rgba,
+                             NULL, &v->stats) != AS_OK)
+        return as_error_message();
+    ui_gl *gl = &v->gl;
+    if (!v->cpu_tex)
+        gl->GenTextures(1, &v->cpu_tex);
+    gl->BindTexture(GL_TEXTURE_2D, v->cpu_tex);
+    gl->PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    if (fw != v->cpu_w || fh != v->cpu_h) {
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, fw, fh, 0, GL_RGBA,
+                       GL_UNSIGNED_BYTE, v->cpu_rgba);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+        v->cpu_w = fw;
+        v->cpu_h = fh;
+    } else {
+        gl->TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, fw, fh, GL_RGBA,
+                          GL_UNSIGNED_BYTE, v->cpu_rgba);
+    }
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    return NULL;
+}
+
 /* Render (refined: full resolution with the antialiasing chosen; else at
  * the moving scale, without antialiasing) and present. A new degree's
  * shaders take a while to compile: the old picture is shown with a note
- * first. */
+ * first (the caster has none to compile). */
 int view_draw_now(viewer *v, int refined)
 {
     int w, h, fw, fh;
@@ -533,30 +612,38 @@ int view_draw_now(viewer *v, int refined)
     if (!fb_size(v, &w, &h))
         return 0;
     int deg = as_equation_degree(v->scene.eq);
-    if (v->drawn_w && deg != v->drawn_degree) {
+    frame_size(v, refined, w, h, &fw, &fh);
+    int cpu = use_caster(v, fw, fh);
+    int compiling = !cpu && v->drawn_w && deg != v->drawn_degree;
+    if (compiling) {
         view_note(v, "compiling the shaders for degree %d", deg);
         view_present(v, 1);
     }
     double t0 = view_now();
-    frame_size(v, refined, w, h, &fw, &fh);
     as_render_opts o = v->opts;
     o.no_antialias = !refined || v->aa_mode == AA_OFF;
     o.singularities = v->mark_singular ? AS_SING_MARK : AS_SING_OFF;
-    if (!refined && v->tiles_side > 0) /* fewer tiles for fewer pixels */
+    if (!cpu && !refined && v->tiles_side > 0) /* fewer for fewer pixels */
         o.tiles = (int)fmax(2, ceil(v->tiles_side * v->scale));
     o.draft = !refined; /* a slider's new octrees coarse while it moves */
     v->scene.camera = orbit_camera(&v->orb);
-    if (as_renderer_draw(v->r, &v->scene, fw, fh, &o, &v->stats) != AS_OK) {
+    const char *err =
+        cpu ? draw_caster(v, fw, fh, &o)
+            : as_renderer_draw(v->r, &v->scene, fw, fh, &o, &v->stats) != AS_OK
+                  ? as_error_message()
+                  : NULL;
+    if (err) {
         if (!v->drawn_w)
-            return cli_fail(EXIT_RENDER, "%s", as_error_message());
-        set_error(v, 0, as_error_message());
+            return cli_fail(EXIT_RENDER, "%s", err);
+        set_error(v, 0, err);
         v->need_frame = 0;
         return view_present(v, 1);
     }
-    if (v->drawn_w && deg != v->drawn_degree)
+    if (compiling)
         v->note[0] = '\0'; /* the compiling note */
-    if (refined && w == fw) /* the library's tiles for this degree */
+    if (!cpu && refined && w == fw) /* the library's tiles for this degree */
         v->tiles_side = (int)sqrt((double)v->stats.tiles_total);
+    v->drawn_cpu = cpu;
     v->drawn_w = fw;
     v->drawn_h = fh;
     v->drawn_degree = deg;
@@ -780,6 +867,7 @@ static int open_viewer(viewer *v, int w, int h)
     if (as_renderer_create(&desc, &v->r) != AS_OK)
         return cli_fail(EXIT_RENDER, "%s", as_error_message());
     v->gl.GenFramebuffers(1, &v->fbo);
+    v->gpu = cli_gpu_present();
     if (!v->o->no_ui) {
         char err[1024];
         int px = v->o->kiosk ? KIOSK_FONT_PX : FONT_PX;
@@ -797,6 +885,8 @@ static void close_viewer(viewer *v)
         ui_destroy(&v->ui);
         if (v->fbo)
             v->gl.DeleteFramebuffers(1, &v->fbo);
+        if (v->cpu_tex)
+            v->gl.DeleteTextures(1, &v->cpu_tex);
         as_renderer_destroy(v->r); /* and its build contexts */
         glfwDestroyWindow(v->win);
     }
@@ -862,6 +952,8 @@ int main(int argc, char **argv)
                       : run_loop(&v);
     }
     close_viewer(&v);
+    as_cpu_renderer_destroy(v.caster);
+    free(v.cpu_rgba);
     script_free(sc);
     free_gallery(&v);
     free(v.path);

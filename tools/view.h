@@ -20,9 +20,13 @@
 /* Antialiasing modes, cycled by A. */
 enum { AA_EDGES, AA_OFF, AA_SUPER, AA_NMODES };
 
+/* --backend: who draws the frames (the window shows them either way). */
+enum { VIEW_AUTO, VIEW_GL, VIEW_CPU };
+
 typedef struct view_opts {
     cli_scene_opts sc;
     const char *screenshot, *script, *gallery;
+    int backend;            /* VIEW_* */
     int frames;
     int kiosk, max_degree, no_ui;
     double idle_reset_min;
@@ -39,7 +43,16 @@ typedef struct viewer {
     ui ui;
     int have_ui, show_ui;
     ui_rect params_panel;   /* where the last frame drew it             */
-    GLuint fbo;             /* reads the renderer's colour texture       */
+    GLuint fbo;             /* reads the frame's colour texture          */
+    /* the CPU ray caster's frames (made on first use), uploaded to cpu_tex
+       (cpu_w x cpu_h) to be shown as the GL renderer's are */
+    as_cpu_renderer *caster;
+    uint8_t *cpu_rgba;
+    size_t cpu_cap;
+    GLuint cpu_tex;
+    int cpu_w, cpu_h;
+    int drawn_cpu;          /* the last frame is the caster's             */
+    int gpu;                /* the machine shows a GPU (cli_gpu_present)  */
     const view_opts *o;
 
     /* the surface */

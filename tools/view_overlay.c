@@ -98,7 +98,8 @@ static void draw_info(viewer *v, int w)
     char line[2][160];
     int n = 0;
     /* "renderer (details); version": the renderer's name */
-    const char *gl = as_renderer_gl_string(v->r);
+    const char *gl =
+        v->drawn_cpu ? "CPU ray caster" : as_renderer_gl_string(v->r);
     int glen = (int)strcspn(gl, "(;");
     while (glen > 0 && gl[glen - 1] == ' ')
         glen--;

@@ -293,6 +293,16 @@ static int do_print_gl(viewer *v, script *s, step *st)
     return ST_DONE;
 }
 
+/* Who drew the last frame: cpu-fast (the CPU ray caster) or gl. */
+static int do_print_backend(viewer *v, script *s, step *st)
+{
+    (void)s;
+    (void)st;
+    printf("backend: %s\n", v->drawn_cpu ? "cpu-fast" : "gl");
+    fflush(stdout);
+    return ST_DONE;
+}
+
 /* The build contexts made for the renderer and how many times its
  * threads have bound one (none: the programs were built serially). */
 static int do_print_build(viewer *v, script *s, step *st)
@@ -444,6 +454,7 @@ static const step_kind kinds[] = {
     {"screenshot", do_screenshot, 0, 0, 1},
     {"print-camera", do_print_camera, 0, 0, 0},
     {"print-gl", do_print_gl, 0, 0, 0},
+    {"print-backend", do_print_backend, 0, 0, 0},
     {"print-build", do_print_build, 0, 0, 0},
     {"expect-error", do_expect_error, 0, 0, 0},
     {"expect-no-error", do_expect_error, 0, 0, 0},
