@@ -34,9 +34,9 @@ SANFLAGS =
 OPT      = -O2
 endif
 
-PKGS      = osmesa egl libpng glfw3
+PKGS      = osmesa egl libpng zlib glfw3
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-PKG_LIBS   = $(shell pkg-config --libs egl libpng 2>/dev/null)
+PKG_LIBS   = $(shell pkg-config --libs egl libpng zlib 2>/dev/null)
 GLFW_LIBS  = $(shell pkg-config --libs glfw3 2>/dev/null)
 # The viewer's on-screen text: FreeType glyphs of a font found by fontconfig.
 FONT_CFLAGS = $(shell pkg-config --cflags freetype2 fontconfig 2>/dev/null)
@@ -290,7 +290,7 @@ FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all \
 FUZZ_CFLAGS  := -std=c11 -g -O1 -Wall -Wextra -D_DEFAULT_SOURCE -Isrc \
                 -I$(BUILD)/gen $(shell pkg-config --cflags libpng 2>/dev/null) \
                 $(PKG_CFLAGS) -DAS_EXPANSION_BUDGET=30000000 -DAS_OCTREE_WORK_BUDGET=3e6
-FUZZ_LIBS    := $(shell pkg-config --libs libpng 2>/dev/null) -lm -lpthread
+FUZZ_LIBS    := $(shell pkg-config --libs libpng zlib 2>/dev/null) -lm -lpthread
 FUZZ_GL_SRCS := renderer.c gl.c gl_shader.c gl_kernels.c gl_cache.c gl_build.c ctx_egl.c ctx_osmesa.c \
                 ctx_lent.c
 # (the certified module is not in LIB_SRCS: the fuzzers have no ball

@@ -5,7 +5,8 @@
 #include <errno.h>
 #include <math.h>
 #include <png.h>
-#include <setjmp.h>
+#include <pthread.h>
+#include <zlib.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -122,63 +123,227 @@ void as__atomic_abort(FILE *f, const char *tmp)
 
 /* ---- PNG ---- */
 
-typedef struct png_err {
-    jmp_buf jmp;
-    char msg[256];
-} png_err;
+/* The PNG writer is the project's own (libpng reads): the filtered rows
+ * are cut into parts, each deflated on a thread of its own with zlib at
+ * its fastest level and ended with a sync flush, and the parts' raw
+ * deflate data joined make one zlib stream (their Adler-32s combined).
+ * libpng deflates on one thread: at level 1 with the Up filter it took
+ * 3.4, 8.1 and 24.8 ms at 300^2, 512^2 and 1024^2 against 1.9, 4.1 and
+ * 10.8 ms here, on 2 cores, for bytes within 0.6% (docs/DESIGN.md, "PNG
+ * on several threads"). The parts depend on the image's size alone, so
+ * a file's bytes do not depend on the machine. */
 
-static void png_error_fn(png_structp png, png_const_charp msg)
+/* Filtered bytes a part holds at most (unless the cap of parts makes
+ * them longer), and parts at most. */
+#define PNG_PART_BYTES (96 * 1024)
+#define PNG_PARTS_MAX 8
+
+typedef struct png_part {
+    const uint8_t *px;  /* the image, rows bottom to top                 */
+    size_t rb;          /* bytes of a row                                */
+    int h, r0, r1;      /* the file's rows r0..r1-1 (0: the top one)     */
+    int last;           /* the stream's last part: Z_FINISH             */
+    uint8_t *out;       /* its raw deflate data, nout bytes (malloc'ed) */
+    size_t nout, cap;
+    uLong adler;        /* Adler-32 of its filtered bytes                */
+    int ok;
+} png_part;
+
+/* More room in the part's output for z (twice as much). */
+static int part_grow(png_part *p, z_stream *z)
 {
-    png_err *e = png_get_error_ptr(png);
-    snprintf(e->msg, sizeof e->msg, "%s", msg);
-    longjmp(e->jmp, 1);
+    size_t used = p->cap - z->avail_out, cap = 2 * p->cap;
+    uint8_t *o = realloc(p->out, cap);
+    if (!o)
+        return 0;
+    p->out = o;
+    p->cap = cap;
+    z->next_out = o + used;
+    z->avail_out = (uInt)(cap - used);
+    return 1;
 }
 
-static void png_warn_fn(png_structp png, png_const_charp msg)
+/* Deflate the filter byte and row in `line` (rb + 1 bytes) with flush. */
+static int part_row(png_part *p, z_stream *z, uint8_t *line, int flush)
 {
-    (void)png;
-    (void)msg;
+    z->next_in = line;
+    z->avail_in = (uInt)(p->rb + 1);
+    for (;;) {
+        int rc = deflate(z, flush);
+        if (rc == Z_STREAM_ERROR)
+            return 0;
+        if (flush == Z_FINISH ? rc == Z_STREAM_END
+                              : z->avail_in == 0 && z->avail_out > 0)
+            return 1;
+        if (z->avail_out == 0 && !part_grow(p, z))
+            return 0;
+    }
+}
+
+/* One part: its rows with the Up filter (the row above from the image,
+ * zeros above the top), deflated. */
+static void *part_run(void *arg)
+{
+    png_part *p = arg;
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    uint8_t *line = malloc(p->rb + 1);
+    if (!line || deflateInit2(&z, 1, Z_DEFLATED, -15, 8,
+                              Z_DEFAULT_STRATEGY) != Z_OK) {
+        free(line);
+        return NULL;
+    }
+    p->cap = deflateBound(&z, (uLong)((p->rb + 1) * (p->r1 - p->r0))) + 64;
+    p->out = malloc(p->cap);
+    z.next_out = p->out;
+    z.avail_out = (uInt)p->cap;
+    p->adler = adler32(0, Z_NULL, 0);
+    int ok = p->out != NULL;
+    for (int r = p->r0; ok && r < p->r1; r++) {
+        const uint8_t *cur = p->px + (size_t)(p->h - 1 - r) * p->rb;
+        const uint8_t *up = r > 0 ? cur + p->rb : NULL;
+        line[0] = 2; /* Up */
+        for (size_t i = 0; i < p->rb; i++)
+            line[1 + i] = (uint8_t)(cur[i] - (up ? up[i] : 0));
+        p->adler = adler32(p->adler, line, (uInt)(p->rb + 1));
+        int flush = r + 1 < p->r1 ? Z_NO_FLUSH
+                    : p->last     ? Z_FINISH
+                                  : Z_SYNC_FLUSH;
+        ok = part_row(p, &z, line, flush);
+    }
+    p->nout = p->cap - z.avail_out;
+    p->ok = ok;
+    deflateEnd(&z);
+    free(line);
+    return NULL;
+}
+
+static void be32(uint8_t *b, uint32_t v)
+{
+    b[0] = (uint8_t)(v >> 24);
+    b[1] = (uint8_t)(v >> 16);
+    b[2] = (uint8_t)(v >> 8);
+    b[3] = (uint8_t)v;
+}
+
+/* A chunk whose data is the n pieces d[i] of len[i] bytes. */
+static int put_chunk(FILE *f, const char *type, int n, const void *const *d,
+                     const size_t *len)
+{
+    uint8_t b[4];
+    size_t total = 0;
+    for (int i = 0; i < n; i++)
+        total += len[i];
+    if (total > 0x7fffffffu)
+        return 0;
+    be32(b, (uint32_t)total);
+    uLong crc = crc32(0, (const Bytef *)type, 4);
+    int ok = fwrite(b, 1, 4, f) == 4 && fwrite(type, 1, 4, f) == 4;
+    for (int i = 0; ok && i < n; i++) {
+        crc = crc32(crc, d[i], (uInt)len[i]);
+        ok = fwrite(d[i], 1, len[i], f) == len[i];
+    }
+    be32(b, (uint32_t)crc);
+    return ok && fwrite(b, 1, 4, f) == 4;
+}
+
+/* The chunks before the image data: IHDR and a tEXt per text chunk
+ * (keywords of 1 to 79 bytes, checked by the caller). */
+static int put_header(FILE *f, int w, int h, int channels,
+                      const as_text_chunk *text, int ntext)
+{
+    static const uint8_t sig[8] = {137, 'P', 'N', 'G', '\r', '\n', 26, '\n'};
+    uint8_t ihdr[13] = {0};
+    be32(ihdr, (uint32_t)w);
+    be32(ihdr + 4, (uint32_t)h);
+    ihdr[8] = 8;                       /* bits per channel      */
+    ihdr[9] = channels == 4 ? 6 : 2;   /* RGBA or RGB           */
+    const void *d[3] = {ihdr};
+    size_t len[3] = {sizeof ihdr};
+    int ok = fwrite(sig, 1, 8, f) == 8 && put_chunk(f, "IHDR", 1, d, len);
+    for (int i = 0; ok && i < ntext; i++) {
+        d[0] = text[i].key;
+        len[0] = strlen(text[i].key) + 1; /* with its NUL */
+        d[1] = text[i].text;
+        len[1] = strlen(text[i].text);
+        ok = put_chunk(f, "tEXt", 2, d, len);
+    }
+    return ok;
+}
+
+/* The parts deflated, parts 1.. on threads of their own (inline where a
+ * thread does not start). 0 if one failed (out of memory). */
+static int run_parts(png_part *pt, int np)
+{
+    pthread_t th[PNG_PARTS_MAX];
+    int started[PNG_PARTS_MAX] = {0};
+    for (int i = 1; i < np; i++)
+        started[i] = pthread_create(&th[i], NULL, part_run, &pt[i]) == 0;
+    part_run(&pt[0]);
+    int ok = 1;
+    for (int i = 0; i < np; i++) {
+        if (i > 0 && started[i])
+            pthread_join(th[i], NULL);
+        else if (i > 0)
+            part_run(&pt[i]);
+        ok &= pt[i].ok;
+    }
+    return ok;
+}
+
+/* The image data: the zlib header, the parts' deflate data, the combined
+ * Adler-32, as one IDAT chunk per part. */
+static int put_data(FILE *f, const png_part *pt, int np)
+{
+    static const uint8_t zhdr[2] = {0x78, 0x01}; /* deflate, fastest */
+    uLong adler = pt[0].adler;
+    for (int i = 1; i < np; i++)
+        adler = adler32_combine(adler, pt[i].adler,
+                                (z_off_t)((pt[i].rb + 1) *
+                                          (size_t)(pt[i].r1 - pt[i].r0)));
+    uint8_t tail[4];
+    be32(tail, (uint32_t)adler);
+    int ok = 1;
+    for (int i = 0; ok && i < np; i++) {
+        const void *d[3];
+        size_t len[3];
+        int n = 0;
+        if (i == 0)
+            d[n] = zhdr, len[n++] = 2;
+        d[n] = pt[i].out, len[n++] = pt[i].nout;
+        if (i == np - 1)
+            d[n] = tail, len[n++] = 4;
+        ok = put_chunk(f, "IDAT", n, d, len);
+    }
+    return ok && put_chunk(f, "IEND", 0, NULL, NULL);
 }
 
 static as_status write_png_rows(FILE *f, int w, int h, int channels,
                                 const uint8_t *px, const as_text_chunk *text,
-                                int ntext, png_err *err)
+                                int ntext, char *msg, size_t msize)
 {
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err,
-                                              png_error_fn, png_warn_fn);
-    png_infop info = png ? png_create_info_struct(png) : NULL;
-    png_textp chunks = ntext > 0 ? calloc((size_t)ntext, sizeof *chunks)
-                                 : NULL;
-    volatile as_status st = AS_OK;
-    if (!png || !info || (ntext > 0 && !chunks)) {
+    size_t rb = (size_t)w * channels;
+    size_t per = AS_MAX(1, PNG_PART_BYTES / (rb + 1));
+    int np = (int)AS_MIN((size_t)PNG_PARTS_MAX,
+                         AS_MIN((size_t)h, ((size_t)h + per - 1) / per));
+    png_part pt[PNG_PARTS_MAX];
+    memset(pt, 0, sizeof pt);
+    for (int i = 0; i < np; i++)
+        pt[i] = (png_part){.px = px, .rb = rb, .h = h,
+                           .r0 = (int)((long long)h * i / np),
+                           .r1 = (int)((long long)h * (i + 1) / np),
+                           .last = i == np - 1};
+    as_status st = AS_OK;
+    if (!run_parts(pt, np)) {
         st = AS_ERR_NOMEM;
-        snprintf(err->msg, sizeof err->msg, "out of memory");
-    } else if (setjmp(err->jmp)) {
+        snprintf(msg, msize, "out of memory");
+    } else if (!put_header(f, w, h, channels, text, ntext) ||
+               !put_data(f, pt, np)) {
         st = AS_ERR_IO;
-    } else {
-        png_init_io(png, f);
-        /* fastest zlib level with the Up filter: at 1024x1024 about 7x
-         * faster than libpng's defaults for 1.4x the bytes (DESIGN.md) */
-        png_set_compression_level(png, 1);
-        png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
-        png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8,
-                     channels == 4 ? PNG_COLOR_TYPE_RGBA : PNG_COLOR_TYPE_RGB,
-                     PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                     PNG_FILTER_TYPE_DEFAULT);
-        for (int i = 0; i < ntext; i++) {
-            chunks[i].compression = PNG_TEXT_COMPRESSION_NONE;
-            chunks[i].key = (png_charp)text[i].key;
-            chunks[i].text = (png_charp)text[i].text;
-        }
-        if (ntext > 0)
-            png_set_text(png, info, chunks, ntext);
-        png_write_info(png, info);
-        for (int y = h - 1; y >= 0; y--)
-            png_write_row(png, px + (size_t)y * w * channels);
-        png_write_end(png, info);
+        snprintf(msg, msize, "write failed");
     }
-    png_destroy_write_struct(&png, &info);
-    free(chunks);
+    for (int i = 0; i < np; i++)
+        free(pt[i].out);
     return st;
 }
 
@@ -189,17 +354,23 @@ as_status as_write_png(const char *path, int width, int height, int channels,
     if (channels != 3 && channels != 4)
         return as__fail(AS_ERR_ARG, "PNG: %d channels (3 or 4 allowed)",
                         channels);
-    char tmp[4096];
+    if (width < 1 || height < 1)
+        return as__fail(AS_ERR_ARG, "PNG: image size %dx%d", width, height);
+    for (int i = 0; i < ntext; i++) {
+        size_t k = strlen(text[i].key);
+        if (k < 1 || k > 79)
+            return as__fail(AS_ERR_ARG, "PNG: text keyword '%s': 1 to 79 "
+                            "bytes", text[i].key);
+    }
+    char tmp[4096], msg[64];
     FILE *f = as__atomic_open(path, tmp, sizeof tmp);
     if (!f)
         return AS_ERR_IO;
-    png_err err;
-    err.msg[0] = '\0';
     as_status st = write_png_rows(f, width, height, channels, pixels, text,
-                                  ntext, &err);
+                                  ntext, msg, sizeof msg);
     if (st != AS_OK) {
         as__atomic_abort(f, tmp);
-        return as__fail(st, "%s: PNG: %s", path, err.msg);
+        return as__fail(st, "%s: PNG: %s", path, msg);
     }
     return as__atomic_commit(f, tmp, path);
 }

@@ -4,7 +4,7 @@
 set -eu
 
 PKGS="gcc libc6-dev pkg-config libosmesa6-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev \
-libglfw3-dev libpng-dev libcmocka-dev xvfb xauth clang libclang-rt-14-dev valgrind \
+libglfw3-dev libpng-dev zlib1g-dev libcmocka-dev xvfb xauth clang libclang-rt-14-dev valgrind \
 libflint-dev libflint-arb-dev jsurf-alggeo default-jre-headless surf-alggeo surf-alggeo-doc \
 imagemagick man-db binutils libfreetype-dev libfontconfig-dev fonts-dejavu-core"
 # make bench and make bench-peers: GNU time, gnuplot, surf without X
@@ -12,12 +12,12 @@ PKGS="$PKGS time gnuplot-nox surf-alggeo-nox"
 
 if ! command -v dpkg-query >/dev/null 2>&1; then
     # Not a Debian system: trust pkg-config, or say what is missing.
-    if pkg-config --exists osmesa egl glfw3 libpng cmocka freetype2 \
+    if pkg-config --exists osmesa egl glfw3 libpng zlib cmocka freetype2 \
             fontconfig 2>/dev/null; then
         exit 0
     fi
     echo "deps: not a Debian system and pkg-config misses some of:" \
-         "osmesa egl glfw3 libpng cmocka freetype2 fontconfig; install" \
+         "osmesa egl glfw3 libpng zlib cmocka freetype2 fontconfig; install" \
          "them by hand" >&2
     exit 1
 fi
