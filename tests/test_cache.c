@@ -159,21 +159,7 @@ static void test_programs_built_when_needed(void **state)
     as_renderer_destroy(r);
 }
 
-/* A whole cache entry, and writing one back. */
-static unsigned char *slurp(const char *path, size_t *len)
-{
-    FILE *fp = fopen(path, "rb");
-    assert_non_null(fp);
-    fseek(fp, 0, SEEK_END);
-    *len = (size_t)ftell(fp);
-    rewind(fp);
-    unsigned char *buf = malloc(*len);
-    assert_non_null(buf);
-    assert_int_equal(fread(buf, 1, *len, fp), *len);
-    fclose(fp);
-    return buf;
-}
-
+/* Writing a cache entry back (tu_slurp reads one). */
 static void spill(const char *path, const unsigned char *buf, size_t len)
 {
     FILE *fp = fopen(path, "wb");
@@ -202,7 +188,7 @@ static void spoil_all(fixture *f,
     assert_int_equal(n, NPROG);
     for (int i = 0; i < n; i++) {
         size_t len;
-        unsigned char *buf = slurp(paths[i], &len);
+        unsigned char *buf = tu_slurp(paths[i], &len);
         spoil(i, buf, &len);
         spill(paths[i], buf, len);
         free(buf);
@@ -371,7 +357,7 @@ static void broken_shaders(const char *dir)
         size_t len;
         snprintf(from, sizeof from, "glsl/%s", e->d_name);
         snprintf(to, sizeof to, "%s/%s", dir, e->d_name);
-        unsigned char *text = slurp(from, &len);
+        unsigned char *text = tu_slurp(from, &len);
         FILE *fp = fopen(to, "wb");
         assert_non_null(fp);
         assert_int_equal(fwrite(text, 1, len, fp), len);

@@ -118,20 +118,6 @@ static void test_text_chunks(void **state)
     free(px);
 }
 
-static unsigned char *slurp(const char *path, long *n)
-{
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
-    fseek(f, 0, SEEK_END);
-    *n = ftell(f);
-    rewind(f);
-    unsigned char *b = malloc((size_t)*n);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)*n, f), (size_t)*n);
-    fclose(f);
-    return b;
-}
-
 /* The parts depend on the size alone: two writes give the same bytes. */
 static void test_same_bytes(void **state)
 {
@@ -140,10 +126,10 @@ static void test_same_bytes(void **state)
     const char *a = tmp_path("a.png"), *b = tmp_path("b.png");
     TU_OK(as_write_png(a, 700, 333, 4, px, NULL, 0));
     TU_OK(as_write_png(b, 700, 333, 4, px, NULL, 0));
-    long na, nb;
-    unsigned char *ba = slurp(a, &na), *bb = slurp(b, &nb);
+    size_t na, nb;
+    unsigned char *ba = tu_slurp(a, &na), *bb = tu_slurp(b, &nb);
     assert_int_equal(na, nb);
-    assert_memory_equal(ba, bb, (size_t)na);
+    assert_memory_equal(ba, bb, na);
     free(ba);
     free(bb);
     unlink(a);

@@ -111,3 +111,17 @@ void tu_aa_vs_supersampled(int w, const uint8_t *aa, const uint8_t *plain,
         out->err_plain = err_plain / (3.0 * out->changed);
     }
 }
+
+unsigned char *tu_slurp(const char *path, size_t *len)
+{
+    FILE *fp = fopen(path, "rb");
+    assert_non_null(fp);
+    fseek(fp, 0, SEEK_END);
+    *len = (size_t)ftell(fp);
+    rewind(fp);
+    unsigned char *buf = malloc(*len ? *len : 1);
+    assert_non_null(buf);
+    assert_int_equal(fread(buf, 1, *len, fp), *len);
+    fclose(fp);
+    return buf;
+}

@@ -14,6 +14,10 @@
 void tu_seed(uint64_t s);
 double tu_uniform(double lo, double hi);
 
+/* A whole file's bytes (malloc'ed), its length in *len; fails the test
+ * where it cannot be read. */
+unsigned char *tu_slurp(const char *path, size_t *len);
+
 /* Fail the test with the library's message unless st == AS_OK. */
 #define TU_OK(expr)                                                           \
     do {                                                                      \

@@ -57,7 +57,7 @@ row "Chmutov 16 512² with AA: a frame (GL in float)" 250 \
     "the contraction of every slab a ray crosses (170 texel fetches a pixel)"
 row "Chmutov 16 512² with AA: a frame (CPU ray caster)" 250 \
     "$(frame_ms caster_frames.csv "surfaces/chmutov16.surf (caster)" 512)" ms \
-    "the root search in every slab a ray crosses before its hit and the set-up of the tiles x slabs of degree-16 forms"
+    "the root search in every slab a ray crosses before its hit (its set-up is 13 ms of a frame); the machine's speed on the day: 245 ms on a quieter one"
 
 startup() {
     awk -F, -v b="$1" '$1 == b { printf "%.1f", 1000 * $4 }' "$dir/startup.csv"

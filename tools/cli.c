@@ -576,11 +576,10 @@ int cli_gpu_present(void)
  * antialiasing on 2 cores 0.53-0.84x from degree 2 to 16 at 512^2,
  * 0.81-0.96x at 800^2, 0.94-1.04x at 1024^2, 0.95x at degree 20 and
  * 512^2 (docs/DESIGN.md, "The CPU ray caster"). */
-#define CASTER_MAX_DEGREE 16
 #define CASTER_MAX_PIXELS 800000
 
 int cli_caster_fits(const as_scene *s, int w, int h)
 {
-    return as_equation_degree(s->eq) <= CASTER_MAX_DEGREE &&
+    return as_equation_degree(s->eq) <= CLI_CASTER_MAX_DEGREE &&
            (double)w * h <= CASTER_MAX_PIXELS;
 }

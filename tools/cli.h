@@ -66,9 +66,11 @@ extern const char *const cli_gl_backends[CLI_NGL_BACKENDS];
  * or an NVIDIA device. Without one, GL here is Mesa's llvmpipe on the
  * same cores. */
 int cli_gpu_present(void);
-/* Whether scene s at w x h is within the degree and pixel count where,
- * without a GPU, the CPU ray caster draws a frame sooner than llvmpipe
- * (what --backend auto takes it for). */
+/* Whether scene s at w x h is within the degree (at most
+ * CLI_CASTER_MAX_DEGREE) and pixel count where, without a GPU, the CPU
+ * ray caster draws a frame sooner than llvmpipe (what --backend auto
+ * takes it for). */
+#define CLI_CASTER_MAX_DEGREE 16
 int cli_caster_fits(const as_scene *s, int w, int h);
 
 /* WxH, each side plain digits in 1..AS_MAX_IMAGE_SIDE; 1 if it is. */

@@ -40,9 +40,9 @@ static const char usage[] =
     "                          (the GL renderer on the window's context)\n"
     "                          or cpu-fast (the CPU ray caster, in double,\n"
     "                          shown in the window); auto takes cpu-fast\n"
-    "                          on a machine without a GPU up to degree 16\n"
-    "                          and 800,000 pixels, unless --precision float\n"
-    "                          or G (singular points, GL only) asks for GL\n"
+    "                          on a machine without a GPU up to degree 16,\n"
+    "                          unless --precision float or G (singular\n"
+    "                          points, GL only) asks for GL\n"
     "      --script FILE       run the steps of FILE (docs/FORMAT.md)\n"
     "      --kiosk             fullscreen exhibition mode: P saves nothing,\n"
     "                          [ and ] step through the gallery, only\n"
@@ -549,17 +549,21 @@ static void adapt_scale(viewer *v, double ms, int w, int h)
     v->scale = fmax(lo, fmin(1, fmin(2 * v->scale, s)));
 }
 
-/* Whether a frame of fw x fh is the CPU ray caster's: with --backend
- * cpu-fast, or auto on a machine without a GPU where the caster draws a
- * frame sooner than llvmpipe (cli_caster_fits) and has no shaders to
- * compile; never for what only GL draws (float, singular points). */
-static int use_caster(const viewer *v, int fw, int fh)
+/* Whether the next frame is the CPU ray caster's: with --backend
+ * cpu-fast, or auto on a machine without a GPU up to degree 16, where the
+ * caster draws about as fast as llvmpipe or faster and has no shaders to
+ * compile; never for what only GL draws (float, singular points). Not by
+ * the frame's size as algsurf-render picks: a window's moving and still
+ * frames stay with one renderer, so a still frame never waits for a
+ * compile and looks like the moving ones. */
+static int use_caster(const viewer *v)
 {
     if (v->mark_singular || v->opts.precision == AS_PRECISION_FLOAT ||
         v->o->backend == VIEW_GL)
         return 0;
     return v->o->backend == VIEW_CPU ||
-           (!v->gpu && cli_caster_fits(&v->scene, fw, fh));
+           (!v->gpu &&
+            as_equation_degree(v->scene.eq) <= CLI_CASTER_MAX_DEGREE);
 }
 
 /* The caster's frame of fw x fh into cpu_tex, to be shown as the GL
@@ -613,7 +617,7 @@ int view_draw_now(viewer *v, int refined)
         return 0;
     int deg = as_equation_degree(v->scene.eq);
     frame_size(v, refined, w, h, &fw, &fh);
-    int cpu = use_caster(v, fw, fh);
+    int cpu = use_caster(v);
     int compiling = !cpu && v->drawn_w && deg != v->drawn_degree;
     if (compiling) {
         view_note(v, "compiling the shaders for degree %d", deg);
