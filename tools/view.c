@@ -618,7 +618,7 @@ int view_draw_now(viewer *v, int refined)
     int deg = as_equation_degree(v->scene.eq);
     frame_size(v, refined, w, h, &fw, &fh);
     int cpu = use_caster(v);
-    int compiling = !cpu && v->drawn_w && deg != v->drawn_degree;
+    int compiling = !cpu && v->drawn_w && deg != v->gl_degree;
     if (compiling) {
         view_note(v, "compiling the shaders for degree %d", deg);
         view_present(v, 1);
@@ -650,7 +650,8 @@ int view_draw_now(viewer *v, int refined)
     v->drawn_cpu = cpu;
     v->drawn_w = fw;
     v->drawn_h = fh;
-    v->drawn_degree = deg;
+    if (!cpu)
+        v->gl_degree = deg;
     v->refined = refined;
     int rc = view_present(v, 1);
     v->frame_ms = 1000 * (view_now() - t0);

@@ -72,7 +72,7 @@ typedef struct viewer {
     int aa_mode;
     int mark_singular;      /* G: singular points in the highlight colour */
     int drawn_w, drawn_h;   /* the renderer's last frame                  */
-    int drawn_degree;
+    int gl_degree;          /* of GL's last frame (0: none yet)        */
     double scale;           /* resolution while moving                    */
     int tiles_side;         /* tiles a side of the last full frame        */
     int refined;            /* the last frame is at full quality          */
