@@ -563,6 +563,9 @@ typedef struct as_render_stats {
     double vff_max_err;     /* largest interpolation error estimate of a
                                live slab, relative to its largest |g_ijk| */
     int aa_pixels;          /* pixels the silhouette pass supersampled     */
+    int aa_retraced;        /* of their samples, those traced again from f
+                               (the CPU ray caster's, where its uncertain
+                               test could not vouch for them)             */
     int nonfinite_pixels;   /* pixels whose result was NaN/inf (flagged)   */
     int octree_cells;       /* cells of the clip region that may hold f = 0*/
     int slabs_split;        /* slabs halved for precision                  */

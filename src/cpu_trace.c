@@ -7,15 +7,17 @@
  * the uncertain test of glsl/trace.glsl with the slab's error bound, the
  * normal from the form's partial derivatives — and the pixels in doubt
  * traced again from f (retrace.c). Silhouette pixels get 2x2 samples as
- * in glsl/aa.comp.glsl. A pixel costs only its own work here: no SIMD
- * neighbours to wait for, no GL context to start (docs/DESIGN.md, "The
- * CPU ray caster").
+ * in glsl/aa.comp.glsl, but with their rays formed exactly and checked
+ * as a pixel's are (trace_sample). A pixel costs only its own work here:
+ * no SIMD neighbours to wait for, no GL context to start (docs/DESIGN.md,
+ * "The CPU ray caster").
  */
 #include "internal.h"
 
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -35,6 +37,8 @@
 /* Edges for antialiasing: glsl/edges.comp.glsl's JUMP and CONTRAST. */
 #define AA_JUMP 0.004
 #define AA_CONTRAST (4.0 / 255.0)
+/* Silhouette pixels a worker claims at a time (aa_body). */
+#define AA_CHUNK 64
 
 #define NMAX (AS_MAX_DEGREE + 1)
 /* NMAX rounded up to a multiple of 4: a column table's padded row. */
@@ -49,9 +53,12 @@ struct as_cpu_renderer {
     uint32_t *list;     /* uncertain pixels, then their patches          */
     uint32_t *edges;    /* silhouette pixels (x | y << 16)               */
     float *samples;     /* 4 RGBA samples per silhouette pixel           */
+    double *aa_tables;  /* per worker the samples' tables (aa_body)      */
+    double *aa_work;    /* per worker a retrace's work space             */
+    uint32_t *doubt;    /* the samples in doubt (aa_doubts)              */
     float *depth;       /* the frame's depth where the caller wants none */
     size_t blocks_cap, block_w_cap, unc_cap, list_cap, edges_cap,
-        samples_cap, depth_cap;
+        samples_cap, depth_cap, aa_tables_cap, aa_work_cap, doubt_cap;
 };
 
 static double now_ms(void)
@@ -82,6 +89,9 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r->list);
     free(r->edges);
     free(r->samples);
+    free(r->aa_tables);
+    free(r->aa_work);
+    free(r->doubt);
     free(r->depth);
     free(r);
 }
@@ -1004,34 +1014,94 @@ static int is_edge(const frame_in *F, int p, int q)
     return 0;
 }
 
-/* What the two samples of one row of a pixel's 2x2 share, per slab
- * once one of them needs it: the ray at the pixel's column centre (c, cu
- * and the v basis; a sample adds its du cu) and, once one hits, the v
- * basis's derivative. */
-typedef struct sample_row {
-    double py, v[AS_PLAN_MAX_SLABS];
-    int ready[AS_PLAN_MAX_SLABS], dready[AS_PLAN_MAX_SLABS];
-    double bv[AS_PLAN_MAX_SLABS][NMAX], dbv[AS_PLAN_MAX_SLABS][NMAX];
-    ray r[AS_PLAN_MAX_SLABS];
-} sample_row;
+/* A silhouette sample's ray is formed exactly at its own (u, v), not to
+ * first order from its pixel's column (c + du c_u, as glsl/aa.comp.glsl
+ * does): that expansion's error du^2/2 c_uu grows with the degree as
+ * (d du)^2 times the form's scale, and from degree 16 it moved samples'
+ * roots by more than their pixels' spacing (docs/DESIGN.md, "Silhouette
+ * antialiasing"). Per slab and sample row the form is contracted with
+ * the row's v basis once, T[i][k] = sum_j B_j(v) g_ijk, and each sample
+ * of the row then costs one contraction with its u basis, as a pixel's
+ * ray costs one with its column table: the listed pixels come in pixel
+ * order, so consecutive ones of a row and tile share T. */
+enum { SAMPLE_ROWS = 2 };
 
-static void sample_row_reset(sample_row *sr, double py, int slabs)
+/* A worker's tables: per sample row (the upper or lower two of a 2x2)
+ * and slab, T and, once a hit needs it, TV with B_j'(v); each keyed by
+ * the slot and the pixel row it was made for (-1: none). */
+typedef struct sample_tables {
+    int key[SAMPLE_ROWS][AS_PLAN_MAX_SLABS][2], dkey[SAMPLE_ROWS][AS_PLAN_MAX_SLABS];
+    double *t, *tv; /* [SAMPLE_ROWS][slabs][n * rl] each */
+} sample_tables;
+
+static size_t sample_table_reals(const frame_in *F)
 {
-    sr->py = py;
-    for (int s = 0; s < slabs; s++)
-        sr->ready[s] = sr->dready[s] = 0;
+    return (size_t)SAMPLE_ROWS * F->pl->slabs * F->n * F->rl;
 }
 
-/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q): RGBA, alpha 1 on a hit;
- * sr: its row's shared rays (at py = q + oy). */
-static void trace_sample(const frame_in *F, int p, int q, int k,
-                         sample_row *sr, float out[4])
+static void sample_tables_reset(sample_tables *st)
+{
+    memset(st->key, 0xff, sizeof st->key);
+    memset(st->dkey, 0xff, sizeof st->dkey);
+}
+
+/* out[i][k] = sum_j b_j g_ijk: slot's form contracted in v. */
+static void form_in_v(const frame_in *F, int slot, const double *b,
+                      double *out)
+{
+    const double *g = (const double *)F->pl->g +
+                      (size_t)slot * F->n * F->n * F->rl;
+    for (int i = 0; i < F->n; i++)
+        contract(F->n, F->rl, b, g + (size_t)i * F->n * F->rl,
+                 out + (size_t)i * F->rl);
+}
+
+/* The T of sample row r (at v) in slab s (slot), for pixel row q. */
+static const double *sample_t(const frame_in *F, sample_tables *st, int r,
+                              int s, int slot, int q, double v)
+{
+    double *t = st->t + ((size_t)r * F->pl->slabs + s) * F->n * F->rl;
+    int *key = st->key[r][s];
+    if (key[0] != slot || key[1] != q) {
+        double b[NMAX];
+        basis(F->d, v, b);
+        form_in_v(F, slot, b, t);
+        key[0] = slot, key[1] = q;
+        st->dkey[r][s] = -1;
+    }
+    return t;
+}
+
+/* TV of the same row and slab (valid once sample_t made T there). */
+static const double *sample_tv(const frame_in *F, sample_tables *st, int r,
+                               int s, int slot, double v)
+{
+    double *tv = st->tv + ((size_t)r * F->pl->slabs + s) * F->n * F->rl;
+    if (st->dkey[r][s] != slot) {
+        double b[NMAX], db[NMAX];
+        basis_d(F->d, v, b, db);
+        form_in_v(F, slot, db, tv);
+        st->dkey[r][s] = slot;
+    }
+    return tv;
+}
+
+/* A sample's answer: RGBA with alpha 1 on a hit, 0 on a miss, and
+ * SAMPLE_IN_DOUBT with the first slab in doubt in out[0] where the
+ * uncertain test cannot vouch for it (then it is traced again from f). */
+#define SAMPLE_IN_DOUBT (-1.0f)
+
+/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q) into out. */
+static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
+                         int k, float out[4])
 {
     const as_plan *pl = F->pl;
     int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
-    double ox = (k & 1) * 0.5 - 0.25, px = p + ox, py = sr->py;
-    double n[3], f[3], a, b;
+    int r = k >> 1;
+    double ox = (k & 1) * 0.5 - 0.25, oy = r * 0.5 - 0.25;
+    double px = p + ox, py = q + oy, n[3], f[3], a, b;
     double w = F->depth[(size_t)q * F->fr->width + p]; /* the pixel's hit */
+    double bu[NMAX], dbu[NMAX];
     float rgb[3];
     for (int i = 0; i < 3; i++)
         out[i] = F->style.background[i];
@@ -1039,42 +1109,38 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
     as_frustum_ray(F->fr, px, py, n, f);
     if (!ray_interval(F, p, q, n, f, &a, &b))
         return;
+    const float *sl0 = pl->slots + AS_PLAN_SLOT_FLOATS * first;
+    double u = (p - (int)sl0[6] + 0.5 + ox) / (sl0[1] - sl0[0]);
+    double v = (py - sl0[2]) / (sl0[3] - sl0[2]);
+    basis_d(F->d, u, bu, dbu);
     for (int s = 0; s < pl->slabs; s++) {
-        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + s);
-        double ta, tb, cr[NMAX], t;
+        const float *sl = sl0 + AS_PLAN_SLOT_FLOATS * s;
+        double ta, tb, e = F->round_err + sl[8];
+        search S;
+        ray rr;
         if (!slab_interval(sl, a, b, &ta, &tb))
             continue;
-        int col = p - (int)sl[6];
-        if (!sr->ready[s]) {
-            sr->v[s] = (py - sl[2]) / (sl[3] - sl[2]);
-            basis(F->d, sr->v[s], sr->bv[s]);
-            ray_poly(F, first + s, col, sr->bv[s], &sr->r[s]);
-            ray_du(F, first + s, col, 0, &sr->r[s]);
-            sr->ready[s] = 1;
-        }
-        ray r = sr->r[s];
-        double du = ox / (sl[1] - sl[0]);
-        for (int i = 0; i < F->n; i++)
-            r.c[i] += du * r.cu[i];
-        if (!sign_change(F->n, r.c))
-            continue;
-        restrict_to(F->d, r.c, ta, tb, cr);
+        const double *t = sample_t(F, st, r, s, first + s, q, v);
+        contract(F->n, F->rl, bu, t, rr.c);
+        if (!sign_change(F->n, rr.c) && !(min_abs(F->n, rr.c) < e))
+            continue; /* a certain miss in this slab */
         /* the pixel's own hit, where it lies in this slab, starts the
          * search (near_root checks that nothing lies before it) */
         double hint = (w - sl[4]) / (sl[5] - sl[4]);
-        hint = w >= 0 && hint >= ta && hint <= tb ? (hint - ta) / (tb - ta)
-                                                  : -1;
-        lean_cover cover;
-        if (find_root(F, cr, hint, &t, &cover) == AS_ROOT_NONE ||
-            !(t >= 0 && t <= 1))
-            continue;
-        t = ta + t * (tb - ta);
-        if (!sr->dready[s]) { /* the derivative, for the normal */
-            basis_d(F->d, sr->v[s], sr->bv[s], sr->dbv[s]);
-            sr->dready[s] = 1;
+        double th = slab_root(F, rr.c, ta, tb,
+                              w >= 0 && hint >= 0 && hint <= 1 ? hint : -1,
+                              &S);
+        if (ray_uncertain(F->d, rr.c, &S, ta, tb, th, sl[5] - sl[4], e)) {
+            out[0] = (float)s;
+            out[3] = SAMPLE_IN_DOUBT;
+            return;
         }
-        ray_dv(F, first + s, col, sr->dbv[s], &r);
-        if (shade_hit(F, sl, px, py, t, &r, n, f, rgb))
+        if (th < 0)
+            continue;
+        contract(F->n, F->rl, dbu, t, rr.cu);
+        contract(F->n, F->rl, bu, sample_tv(F, st, r, s, first + s, v),
+                 rr.cv);
+        if (shade_hit(F, sl, px, py, th, &rr, n, f, rgb))
             memcpy(out, rgb, sizeof rgb);
         else
             out[0] = out[2] = 1, out[1] = 0;
@@ -1085,25 +1151,76 @@ static void trace_sample(const frame_in *F, int p, int q, int k,
 
 typedef struct aa_job {
     const frame_in *F;
+    const as_equation *eq;
     const uint32_t *edges;
     float *samples;
+    double *tables; /* per worker sample_table_reals x 2               */
+    double *work;   /* per worker as__retrace_work_size                */
+    size_t ws;
+    const uint32_t *doubt; /* samples in doubt: 4 x edge + k           */
 } aa_job;
 
-/* The 2x2 samples of silhouette pixels begin..end-1, a row of two
- * samples at a time. */
+/* The 2x2 samples of silhouette pixels begin..end-1. */
 static void aa_body(void *arg, int worker, size_t begin, size_t end)
 {
     const aa_job *j = arg;
-    sample_row sr;
-    (void)worker;
+    size_t m = sample_table_reals(j->F);
+    sample_tables st = {.t = j->tables + 2 * m * (size_t)worker};
+    st.tv = st.t + m;
+    sample_tables_reset(&st);
     for (size_t i = begin; i < end; i++) {
         uint32_t e = j->edges[i];
         int p = (int)(e & 0xffffu), q = (int)(e >> 16);
-        for (int k = 0; k < 4; k++) {
-            if ((k & 1) == 0)
-                sample_row_reset(&sr, q + (k >> 1) * 0.5 - 0.25,
-                                 j->F->pl->slabs);
-            trace_sample(j->F, p, q, k, &sr, j->samples + 16 * i + 4 * k);
+        for (int k = 0; k < 4; k++)
+            trace_sample(j->F, &st, p, q, k, j->samples + 16 * i + 4 * k);
+    }
+}
+
+/* Samples in doubt begin..end-1 traced again from f in double over the
+ * live slabs from the first in doubt (retrace.c; no ball fall-back: a
+ * sample is a quarter of its pixel's colour, and a ray in balls costs
+ * milliseconds), shaded as retrace.c shades a pixel. A sample that double
+ * cannot vouch for either takes its pixel's own answer (certain: traced
+ * again before this pass where it was in doubt). */
+static void aa_doubt_body(void *arg, int worker, size_t begin, size_t end)
+{
+    const aa_job *j = arg;
+    const frame_in *F = j->F;
+    const as_plan *pl = F->pl;
+    for (size_t i = begin; i < end; i++) {
+        uint32_t e = j->edges[j->doubt[i] >> 2];
+        int k = (int)(j->doubt[i] & 3u), p = (int)(e & 0xffffu),
+            q = (int)(e >> 16);
+        float *out = j->samples + 4 * (size_t)j->doubt[i];
+        int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
+        double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
+        int ns = 0, balled;
+        for (int s = (int)out[0]; s < pl->slabs; s++) {
+            const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + s);
+            if (sl[4] < AS_SLAB_EMPTY_W0)
+                wa[ns] = sl[4], wb[ns++] = sl[5];
+        }
+        double px = p + (k & 1) * 0.5 - 0.25, py = q + (k >> 1) * 0.5 - 0.25;
+        double w = as__retrace_ray(j->eq, F->fr, &F->clip, px, py, ns, wa,
+                                   wb, j->work + (size_t)worker * j->ws,
+                                   NULL, &balled, nrm);
+        if (balled < 0) { /* in doubt still: the pixel's own answer */
+            size_t px_i = (size_t)q * F->fr->width + p;
+            for (int c = 0; c < 3; c++)
+                out[c] = F->rgba[4 * px_i + c] / 255.0f;
+            out[3] = F->depth[px_i] >= 0;
+            continue;
+        }
+        for (int c = 0; c < 3; c++)
+            out[c] = F->style.background[c];
+        out[3] = w >= 0;
+        if (w >= 0) {
+            double n[3], f[3], view[3];
+            as_frustum_ray(F->fr, px, py, n, f);
+            for (int c = 0; c < 3; c++)
+                view[c] = n[c] - f[c];
+            as__normalize(view);
+            as__shade(&F->style, F->fr, nrm, view, out);
         }
     }
 }
@@ -1123,8 +1240,41 @@ static void edge_rows(void *arg, int worker, size_t begin, size_t end)
                 is_edge(F, p, (int)q);
 }
 
+/* The samples in doubt listed (4 x edge + k) into r->doubt and traced
+ * again on the pool; the count into *count. */
+static as_status aa_doubts(as_cpu_renderer *r, aa_job *j, size_t ne,
+                           size_t *count)
+{
+    size_t m = 0;
+    for (size_t i = 0; i < 4 * ne; i++)
+        m += j->samples[4 * i + 3] == SAMPLE_IN_DOUBT;
+    *count = m;
+    if (m == 0)
+        return AS_OK;
+    int nt = as__pool_threads(r->pool);
+    j->ws = as__retrace_work_size(j->eq);
+    if (!as__grow((void **)&r->doubt, &r->doubt_cap, m * sizeof *r->doubt) ||
+        !as__grow((void **)&r->aa_work, &r->aa_work_cap,
+                  (size_t)nt * j->ws * sizeof *r->aa_work))
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples", m);
+    m = 0;
+    for (size_t i = 0; i < 4 * ne; i++)
+        if (j->samples[4 * i + 3] == SAMPLE_IN_DOUBT)
+            r->doubt[m++] = (uint32_t)i;
+    (void)as_colloc_get(j->eq->poly.deg); /* built here, not in the workers */
+    for (int t = 0; t < nt; t++)
+        as__retrace_work_init(j->eq, r->aa_work + (size_t)t * j->ws);
+    j->work = r->aa_work;
+    j->doubt = r->doubt;
+    as__pool_run(r->pool, &(as__pool_loop){.n = m, .chunk = 16,
+                                           .body = aa_doubt_body, .arg = j});
+    return AS_OK;
+}
+
+/* The listed pixels' samples traced (aa_body, then aa_doubts) and
+ * blended into the frame. */
 static as_status antialias(as_cpu_renderer *r, const frame_in *F,
-                           as_render_stats *stats)
+                           const as_equation *eq, as_render_stats *stats)
 {
     int W = F->fr->width, H = F->fr->height;
     size_t ne = 0;
@@ -1142,13 +1292,25 @@ static as_status antialias(as_cpu_renderer *r, const frame_in *F,
     stats->aa_pixels = (int)ne;
     if (ne == 0)
         return AS_OK;
+    int nt = as__pool_threads(r->pool);
+    size_t tables = 2 * sample_table_reals(F) * (size_t)nt;
     if (!as__grow((void **)&r->samples, &r->samples_cap,
-                  ne * 16 * sizeof *r->samples))
+                  ne * 16 * sizeof *r->samples) ||
+        !as__grow((void **)&r->aa_tables, &r->aa_tables_cap,
+                  tables * sizeof *r->aa_tables))
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples",
                         4 * ne);
-    aa_job j = {F, r->edges, r->samples};
-    as__pool_run(r->pool, &(as__pool_loop){.n = ne, .chunk = 16,
+    aa_job j = {.F = F, .eq = eq, .edges = r->edges, .samples = r->samples,
+                .tables = r->aa_tables};
+    /* claims of 64 pixels: most of a row's pixels in one tile share
+     * their sample tables */
+    as__pool_run(r->pool, &(as__pool_loop){.n = ne, .chunk = AA_CHUNK,
                                            .body = aa_body, .arg = &j});
+    size_t doubts;
+    as_status st = aa_doubts(r, &j, ne, &doubts);
+    if (st != AS_OK)
+        return st;
+    stats->aa_retraced = (int)doubts;
     for (size_t i = 0; i < ne; i++) {
         float acc[4] = {0, 0, 0, 0};
         for (int k = 0; k < 4; k++) {
@@ -1266,7 +1428,7 @@ static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
                                            .body = trace_rows, .arg = &F});
     as_status st = retrace(r, &F, scene->eq, stats);
     if (st == AS_OK && !o->no_antialias)
-        st = antialias(r, &F, stats);
+        st = antialias(r, &F, scene->eq, stats);
     stats->t_gpu_ms = now_ms() - t0;
     return st;
 }

@@ -352,7 +352,8 @@ void as__retrace_work_init(const as_equation *eq, double *work);
 /* A ray whose double answer the rounding bounds cannot vouch for (see
  * docs/DESIGN.md, "The ball fall-back") is traced in ball arithmetic with
  * *ball, created on first use (the caller destroys it, in the same
- * thread), and *balled set to 1; ball NULL keeps the double answer. */
+ * thread), and *balled set to 1; ball NULL (or one that cannot be made)
+ * keeps the double answer and sets *balled to -1. */
 typedef struct as__ball_ray as__ball_ray;
 double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
                        const as_clip *clip, double px, double py, int nint,

@@ -367,7 +367,8 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
         *balled = 1;
         if (st != AS_EXACT_AMBIGUOUS) /* else the double answer stays */
             w = st == AS_EXACT_HIT ? wb_ : -1;
-    }
+    } else if (R.doubt)
+        *balled = -1;
     if (w < 0)
         return -1;
     double x[3];
@@ -424,7 +425,7 @@ static int retrace_one(const as_plan *pl, const as_equation *eq,
     for (int i = 0; i < 4; i++)
         out[2] |= (uint32_t)lrintf(255 * fminf(1, fmaxf(0, rgb[i])))
                   << (8 * i);
-    return balled;
+    return balled > 0;
 }
 
 /* The list on the pool: chunks of pixels to any worker, each patch

@@ -544,12 +544,12 @@ static int render_caster(const options *o, const as_scene *s, image *img)
                 "%d of %d active, %d slabs each (%d empty, %d split); max "
                 "|g| %.3g, interpolation error %.2g; %d pixels uncertain, "
                 "%d traced again from f (%d in balls, %.1f ms); %d pixels "
-                "antialiased\n",
+                "antialiased (%d samples traced again from f)\n",
                 st.t_setup_ms, st.t_gpu_ms, st.octree_cells, st.tiles_active,
                 st.tiles_total, st.slabs, st.slabs_empty, st.slabs_split,
                 st.vff_max_coef, st.vff_max_err, st.uncertain_pixels,
                 st.retraced_pixels, st.ball_pixels, st.t_retrace_ms,
-                st.aa_pixels);
+                st.aa_pixels, st.aa_retraced);
     return 0;
 }
 
