@@ -1,9 +1,10 @@
 // Pass 3b: silhouette antialiasing, one invocation per sample of a listed
 // pixel (2x2 samples at +-1/4 pixel) and one dispatch per depth slab. A
-// sample's ray polynomial comes from its pixel's column table to first
-// order in u: c(u + du) = c(u) + du c_u(u), with c_u from the u-derivative
-// table; the error, du^2/2 c_uu with du a quarter pixel in tile units, is
-// far below what coverage needs.
+// sample's ray polynomial comes from the column table at its own u (pass
+// 1 makes them at the samples' half-pixel columns), so it is exact: the
+// first-order c(u) + du c_u(u) this pass used before has the error
+// du^2/2 c_uu, which grows as (d du)^2 and from degree 8 on moved the
+// samples visibly (docs/DESIGN.md, "Silhouette antialiasing").
 //
 // One root search per invocation on purpose: with two in one invocation
 // (two samples, or a loop over slabs) llvmpipe (Mesa 22.3) returned roots
@@ -77,15 +78,13 @@ void main()
     vec2 off = vec2(float(k & 1u), float(k >> 1)) * 0.5 - 0.25;
     vec2 pq = vec2(pix) + off;
     Slot s = slots[slot];
-    int base = column_base(slot, pix.x - int(s.info.z));
+    int base = sample_column_base(slot, 2 * (pix.x - int(s.info.z)) +
+                                            int(k & 1u));
     REAL v = REAL((pq.y - s.ext.z) / (s.ext.w - s.ext.z));
     REAL bv[N], dbv[N], c[N], cv[N], cu[N];
     bern_basis(v, bv, dbv);
     contract(base, bv, dbv, c, cv);
     contract_u_poly(base, bv, cu);
-    REAL du = REAL(off.x / (s.ext.y - s.ext.x));
-    for (int i = 0; i < N; i++)
-        c[i] += du * cu[i];
     vec4 color = vec4(col_bg.rgb, 0.0);
     vec3 n, f;
     frustum_ray(pq, n, f);

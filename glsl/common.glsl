@@ -68,6 +68,15 @@ layout(std430, binding = AS_BIND_TILESLOT) readonly buffer TileSlot { int tile_s
 #define H_ACCESS readonly
 #endif
 layout(std430, binding = AS_BIND_H) H_ACCESS buffer Hbuf { VEC4 H4[]; };
+
+// The silhouette samples' column tables (pass 1's second dispatch), after
+// every slot's pixel columns: per slot 2 TW columns, col2 = 2 col + 0 for
+// the samples a quarter pixel left of column col's centre, + 1 for those
+// a quarter pixel right of it.
+int sample_column_base(int slot, int col2)
+{
+    return ((grid.z + 2 * slot) * dims.z + col2) * N * NQ;
+}
 layout(std430, binding = AS_BIND_HU) H_ACCESS buffer HUbuf { VEC4 HU4[]; };
 // HA4 the same with |g_ijk|: the sizes that bound the ray's rounding per
 // coefficient (glsl/trace.glsl, coeff_err).

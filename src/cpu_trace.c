@@ -698,14 +698,10 @@ static void ray_poly(const frame_in *F, int slot, int col, const double *bv,
     contract(F->n, F->rl, bv, column(F, F->h, slot, col), r->c);
 }
 
-/* cu of ray_poly's ray (its normal needs it); du moves the ray right of
- * its column's centre by du (tile units), to first order (as
- * aa.comp.glsl's samples): c gains du cu. */
-static void ray_du(const frame_in *F, int slot, int col, double du, ray *r)
+/* cu of ray_poly's ray (its normal needs it). */
+static void ray_du(const frame_in *F, int slot, int col, ray *r)
 {
     contract(F->n, F->rl, r->bv, column(F, F->hu, slot, col), r->cu);
-    for (int k = 0; du != 0 && k < F->n; k++)
-        r->c[k] += du * r->cu[k];
 }
 
 /* cv of ray_poly's ray, for a hit's normal; dbv the derivative of the v
@@ -938,7 +934,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h, float up)
                 unc = 1 + k;
             if (t < 0)
                 continue;
-            ray_du(F, first + k, col, 0, &r);
+            ray_du(F, first + k, col, &r);
             ray_dv(F, first + k, col, row_dbasis(F, h, k, sl, q), &r);
             hit = first + k;
             thit = t;
@@ -1015,15 +1011,15 @@ static int is_edge(const frame_in *F, int p, int q)
 }
 
 /* A silhouette sample's ray is formed exactly at its own (u, v), not to
- * first order from its pixel's column (c + du c_u, as glsl/aa.comp.glsl
- * does): that expansion's error du^2/2 c_uu grows with the degree as
- * (d du)^2 times the form's scale, and from degree 16 it moved samples'
- * roots by more than their pixels' spacing (docs/DESIGN.md, "Silhouette
- * antialiasing"). Per slab and sample row the form is contracted with
- * the row's v basis once, T[i][k] = sum_j B_j(v) g_ijk, and each sample
- * of the row then costs one contraction with its u basis, as a pixel's
- * ray costs one with its column table: the listed pixels come in pixel
- * order, so consecutive ones of a row and tile share T. */
+ * first order from its pixel's column (c + du c_u): that expansion's
+ * error du^2/2 c_uu grows with the degree as (d du)^2 times the form's
+ * scale, and from degree 8 on it moved samples visibly (docs/DESIGN.md,
+ * "Silhouette antialiasing"). Per slab and sample row the form is
+ * contracted with the row's v basis once, T[i][k] = sum_j B_j(v) g_ijk,
+ * and each sample of the row then costs one contraction with its u
+ * basis, as a pixel's ray costs one with its column table: the listed
+ * pixels come in pixel order, so consecutive ones of a row and tile
+ * share T. */
 enum { SAMPLE_ROWS = 2 };
 
 /* A worker's tables: per sample row (the upper or lower two of a 2x2)

@@ -832,8 +832,21 @@ static void trace_samples(as_renderer *r, const program_set *p, int slabs,
 /* Pass 3: count the flagged pixels and list the silhouette ones; with
  * antialiasing supersample them, slab by slab, and blend the samples over
  * the colour image. Returns the counts (listed, flagged). */
+/* The silhouette samples' column tables (pass 1 with sample_cols: two
+ * columns a pixel column, cols invocations for the pixels' own), made
+ * only once some pixel is listed for antialiasing. */
+static void sample_columns(as_gl *gl, const program_set *p, size_t cols)
+{
+    gl->UseProgram(p->coeffs);
+    gl->Uniform1i(2, 1);
+    dispatch_2d(gl, 2 * cols);
+    gl->Uniform1i(2, 0);
+    gl->MemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT |
+                      GL_TEXTURE_FETCH_BARRIER_BIT);
+}
+
 static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
-                          int aa, GLuint counts[3])
+                          int aa, size_t cols, GLuint counts[3])
 {
     as_gl *gl = &r->gl;
     static const GLuint zero[4];
@@ -860,6 +873,7 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
                          counts);
     if (!aa || counts[0] == 0)
         return;
+    sample_columns(gl, p, cols);
     trace_samples(r, p, slabs, (size_t)counts[0] * 4);
     gl->BindImageTexture(AS_UNIT_COLOR_IMAGE, r->tex_color, 0, GL_FALSE, 0, GL_WRITE_ONLY,
                          GL_RGBA8);
@@ -991,6 +1005,7 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         gl->UseProgram(p->coeffs);
         gl->Uniform1i(0, fd->coeffs == AS_COEFFS_COLUMNS_CPU);
         gl->Uniform1i(1, p->coeff_bound); /* the HA tables */
+        gl->Uniform1i(2, 0);
         dispatch_2d(gl, (size_t)fd->nslots * fd->tw *
                             (as__plan_row_len(fd->deg) / 4));
         /* later passes read the tables as buffer textures */
@@ -1055,7 +1070,10 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         t = now_ms();
     if (fd->nslots > 0) {
         GLuint counts[3] = {0, 0, 0};
-        finish_pixels(r, p, fd->slabs, aa, counts);
+        finish_pixels(r, p, fd->slabs, aa,
+                      (size_t)fd->nslots * fd->tw *
+                          (as__plan_row_len(fd->deg) / 4),
+                      counts);
         stats->aa_pixels = aa ? (int)counts[0] : 0;
         stats->nonfinite_pixels = (int)counts[1];
         stats->singular_pixels = p->sing ? (int)counts[2] : 0;
@@ -1073,9 +1091,10 @@ static as_status run_passes(as_renderer *r, const program_set *p,
 /* Point the buffer textures that the passes read G, H and HU through (in
  * float; glsl/common.glsl) at their buffers, whose storage may have been
  * made anew for this frame. */
-static as_status attach_tables(as_renderer *r, const as_plan *pl)
+static as_status attach_tables(as_renderer *r, const as_plan *pl,
+                               size_t hsize)
 {
-    size_t hsize = pl->h_bytes, gsize = pl->g_bytes;
+    size_t gsize = pl->g_bytes;
     if (hsize == 0 || pl->precision == AS_PRECISION_DOUBLE)
         return AS_OK; /* double reads the buffers themselves */
     if (as__gl_table_bytes(AS_MAX(hsize, gsize)) / 16 >
@@ -1260,7 +1279,9 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     as_gl_frame frame;
     fill_frame(&r->fr, &clip, &style, pl, &frame);
     const GLenum ssbo = GL_SHADER_STORAGE_BUFFER;
-    size_t hsize = pl->h_bytes;
+    /* H and HU: the pixels' columns, then with antialiasing the samples'
+     * (twice as many: glsl/common.glsl, sample_column_base) */
+    size_t hsize = pl->h_bytes, hall = hsize * (o->no_antialias ? 1 : 3);
     upload(&r->gl, GL_UNIFORM_BUFFER, r->buf[AS_BIND_FRAME], &frame,
            sizeof frame);
     upload(&r->gl, ssbo, r->buf[AS_BIND_SLOTS], pl->slots,
@@ -1269,17 +1290,19 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     upload(&r->gl, ssbo, r->buf[AS_BIND_GMAG], pl->gmag,
            (size_t)pl->nslots * (pl->deg + 1) * (pl->deg + 1) * sizeof(float));
     if (o->coeffs == AS_COEFFS_COLUMNS_CPU) {
-        upload_table(&r->gl, r->buf[AS_BIND_H], pl->h, hsize);
-        upload_table(&r->gl, r->buf[AS_BIND_HU], (char *)pl->h + hsize, hsize);
+        upload_alloc(&r->gl, ssbo, r->buf[AS_BIND_H], pl->h, hsize,
+                     as__gl_table_bytes(hall));
+        upload_alloc(&r->gl, ssbo, r->buf[AS_BIND_HU], (char *)pl->h + hsize,
+                     hsize, as__gl_table_bytes(hall));
         r->scratch_size[AS_BIND_H] = r->scratch_size[AS_BIND_HU] = 0;
     } else {
-        scratch(r, AS_BIND_H, as__gl_table_bytes(hsize));
-        scratch(r, AS_BIND_HU, as__gl_table_bytes(hsize));
+        scratch(r, AS_BIND_H, as__gl_table_bytes(hall));
+        scratch(r, AS_BIND_HU, as__gl_table_bytes(hall));
     }
     /* HA only where the programs read it (COEFF_BOUND); else a stub */
     size_t hasize = p->coeff_bound ? hsize : 0;
     scratch(r, AS_BIND_HA, as__gl_table_bytes(hasize));
-    if ((st = attach_tables(r, pl)) != AS_OK)
+    if ((st = attach_tables(r, pl, hall)) != AS_OK)
         return st;
     scratch(r, AS_BIND_HMAG, hmag_bytes(pl));
     upload(&r->gl, ssbo, r->buf[AS_BIND_TILESLOT], pl->tile_slot,
@@ -1297,7 +1320,7 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     st = run_passes(r, p, pl, &rin, !o->no_antialias, precond, stats,
                     o->profile);
     stats->t_gpu_ms = now_ms() - t3;
-    stats->gpu_bytes = gpu_bytes(r, pl, hsize, hasize, stats->aa_pixels);
+    stats->gpu_bytes = gpu_bytes(r, pl, hall, hasize, stats->aa_pixels);
     return st;
 }
 

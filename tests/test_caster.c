@@ -57,6 +57,14 @@ static void draw(as_cpu_renderer *r, const as_scene *s, int w, int h,
     TU_OK(as_cpu_renderer_draw(r, s, w, h, o, rgba, depth, st));
 }
 
+/* The gallery surface surfaces/BASE.surf into *s. */
+static void load_gallery(as_scene *s, const char *base)
+{
+    char name[256];
+    snprintf(name, sizeof name, "%s.surf", base);
+    tu_load_surface(s, name);
+}
+
 /* Every case against the certified renderer: hit/miss and |dw| <= 1e-4
  * on 99.95% of the pixels it is sure of, no hit behind its hit and no
  * certified hit lost. */
@@ -159,38 +167,12 @@ static void test_matches_reference(void **state)
     as_cpu_renderer_destroy(r);
 }
 
-/* Whether pixel i of a w x h picture without the silhouette pass is one
- * the pass lists (cpu_trace.c's is_edge): a 4-neighbour (clamped to the
- * picture) across a hit/miss or a depth jump of more than 0.004, whose
- * colour differs by more than 4 levels in some channel. */
-static int listed_edge(int w, int h, const uint8_t *rgba, const float *depth,
-                       int i)
-{
-    static const int o[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-    int p = i % w, q = i / w;
-    for (int k = 0; k < 4; k++) {
-        int x = p + o[k][0], y = q + o[k][1];
-        x = x < 0 ? 0 : x >= w ? w - 1 : x;
-        y = y < 0 ? 0 : y >= h ? h - 1 : y;
-        int j = y * w + x;
-        float d = depth[i], e = depth[j];
-        if ((d >= 0) == (e >= 0) && !(d >= 0 && fabsf(d - e) > 0.004f))
-            continue;
-        for (int c = 0; c < 3; c++)
-            if (abs(rgba[4 * i + c] - rgba[4 * j + c]) > 4)
-                return 1;
-    }
-    return 0;
-}
-
 /* The GL renderer's golden images (tests/golden/, test_gl's gallery at
  * 160x160 with default options) drawn by the caster: within test_gl's
- * tolerance of 8 levels on all but 0.3% of the pixels outside the
- * silhouettes (the pixels the caster's pass lists). There the GL pass forms
- * its samples' rays to first order in u and the caster exactly, and from
- * degree 8 they differ by more than the tolerance; test_aa_samples holds
- * the caster's silhouettes to the supersampled truth instead. A failure
- * writes the caster's picture and a diff image to build/test-out. */
+ * tolerance of 8 levels on all but 0.3% of the pixels, silhouettes
+ * included (both form their samples' rays exactly; at most 9 pixels
+ * differ, float against double); a failure writes the caster's picture
+ * and a diff image to build/test-out. */
 static void test_golden_images(void **state)
 {
     (void)state;
@@ -201,39 +183,31 @@ static void test_golden_images(void **state)
     enum { SIZE = 160, TOL_LEVELS = 8 };
     as_cpu_renderer *r;
     TU_OK(as_cpu_renderer_create(&r));
-    static uint8_t rgba[4 * SIZE * SIZE], plain[4 * SIZE * SIZE],
-        diff[4 * SIZE * SIZE];
-    static float depth[SIZE * SIZE];
+    static uint8_t rgba[4 * SIZE * SIZE], diff[4 * SIZE * SIZE];
     int failed = 0;
     for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
         char name[256];
-        snprintf(name, sizeof name, "%s.surf", files[k]);
         as_scene s;
-        tu_load_surface(&s, name);
+        load_gallery(&s, files[k]);
         draw(r, &s, SIZE, SIZE, NULL, rgba, NULL, NULL);
-        draw(r, &s, SIZE, SIZE, &(as_render_opts){.no_antialias = 1}, plain,
-             depth, NULL);
         snprintf(name, sizeof name, "tests/golden/%s.png", files[k]);
         int w, h;
         uint8_t *want;
         TU_OK(as_read_png(name, &w, &h, &want));
         assert_true(w == SIZE && h == SIZE);
-        int bad = 0, edges = 0;
+        int bad = 0;
         for (int i = 0; i < SIZE * SIZE; i++) {
-            int off = 0, edge = listed_edge(SIZE, SIZE, plain, depth, i);
+            int off = 0;
             for (int c = 0; c < 4; c++)
                 off |= abs(rgba[4 * i + c] - want[4 * i + c]) > TOL_LEVELS;
-            off &= !edge;
-            edges += edge;
             bad += off;
             diff[4 * i] = off ? 255 : rgba[4 * i] / 3;
             diff[4 * i + 1] = off ? 0 : rgba[4 * i + 1] / 3;
             diff[4 * i + 2] = off ? 0 : rgba[4 * i + 2] / 3;
             diff[4 * i + 3] = 255;
         }
-        printf("    %-10s %d of %d pixels off the silhouettes (%d) differ "
-               "from the golden image\n", files[k], bad, SIZE * SIZE - edges,
-               edges);
+        printf("    %-10s %d of %d pixels differ from the golden image\n",
+               files[k], bad, SIZE * SIZE);
         if (bad > 0.003 * SIZE * SIZE) {
             const char *dir = getenv("ALGSURF_TEST_OUT");
             dir = dir && *dir ? dir : "build/test-out";
@@ -260,10 +234,11 @@ static void test_golden_images(void **state)
  * a picture of twice the size without the pass (the samples' rays at
  * +-1/4 pixel). The samples' rays are formed exactly, so every changed
  * pixel lies within 16 levels of that mean and the mean error stays
- * under one level (the first-order rays of the GL pass give 3.4 on the
- * sextic and 10.7 on Chmutov 16 here); Chmutov 16 has several slabs a
- * tile, so samples that miss one slab go on to the next, and Chmutov 24
- * has samples in doubt that are traced again from f. */
+ * under one level (rays formed to first order in u, as both passes did
+ * before, gave 3.4 on the sextic and 10.7 on Chmutov 16 here). Chmutov
+ * 16 has several slabs a tile, so samples that miss one slab go on to
+ * the next, and Chmutov 24 has samples in doubt that are traced again
+ * from f. */
 static void test_aa_samples(void **state)
 {
     (void)state;
@@ -275,10 +250,8 @@ static void test_aa_samples(void **state)
     TU_OK(as_cpu_renderer_create(&r));
     int doubts = 0;
     for (size_t f = 0; f < sizeof files / sizeof files[0]; f++) {
-        char name[64];
-        snprintf(name, sizeof name, "%s.surf", files[f]);
         as_scene s;
-        tu_load_surface(&s, name);
+        load_gallery(&s, files[f]);
         as_render_stats st;
         draw(r, &s, W, W, NULL, aa, NULL, &st);
         as_render_opts o = {.no_antialias = 1};

@@ -918,13 +918,14 @@ static void test_draft_frame(void **state)
 /* The silhouette pass against an independent supersampling: a pixel's
  * 2x2 samples at +-1/4 pixel are the pixels (2p + i, 2q + j) of a picture
  * twice the size (the image's corner rays pass through pixel edges), so
- * each pixel the pass changes should be close to the mean of those four
- * pixels of the ray pass. Close, not equal: the pass takes the samples'
- * columns to first order in u (docs/DESIGN.md), which at degree 16 and
- * 16-pixel tiles moves some samples' colours; without the pass the error
- * there is about 2.7 times as large, and with a later slab's samples lost
- * about 8 times. Chmutov 16 has several slabs a tile, so later slabs
- * trace only the samples their predecessor passed on. */
+ * each pixel the pass changes should be the mean of those four pixels of
+ * the ray pass, up to float's rounding: the samples' rays come from
+ * column tables at their own half-pixel columns. With rays formed to
+ * first order in u instead, as the pass did before, Chmutov 16 at
+ * 16-pixel tiles had a mean error of 10.7 levels and 637 pixels off by
+ * more than 24; now 0.4 and none (docs/DESIGN.md). Chmutov 16 has several
+ * slabs a tile, so later slabs trace only the samples their predecessor
+ * passed on. */
 static void test_aa_samples(void **state)
 {
     (void)state;
@@ -953,8 +954,8 @@ static void test_aa_samples(void **state)
            slabs, c.changed, c.close, 2 * GOLDEN_TOL, c.err_aa, c.err_plain);
     assert_true(slabs > 1);
     assert_true(c.changed > w);
-    assert_true(c.close >= 0.6 * c.changed);
-    assert_true(c.err_aa < 0.5 * c.err_plain);
+    assert_true(c.close >= 0.99 * c.changed);
+    assert_true(c.err_aa < 1.0 && c.err_aa < 0.1 * c.err_plain);
     free(aa);
     free(plain);
     free(sup);

@@ -281,17 +281,13 @@ done
 differ "the switch to the sphere" f0-1 f1-1 0 0 160 120
 
 # ---- G: who draws the frames. --backend gl and cpu-fast (the CPU ray
-# caster's frames shown in the window) draw the same picture without the
-# silhouette pass (A switches it off: GL forms its samples' rays to first
-# order, the caster exactly, docs/DESIGN.md); auto takes
+# caster's frames shown in the window) draw the same picture; auto takes
 # the caster where the machine shows no GPU (no DRM render node, no NVIDIA
 # device); G (singular points, which only GL marks) hands the frames to
 # GL ----
 cat >"$tmp/g.script.in" <<'EOF'
 wait-refined
 ui off
-key A
-wait-refined
 screenshot @T@/g-NAME.png
 print-backend
 key G
