@@ -636,11 +636,17 @@ static int ray_uncertain(int d, const double *c, const search *S, double ta,
         if (hi <= 0)
             return 0;
     }
-    double typ = UNC_TYPICAL * e;
-    if (S->cover.upto >= hi &&
-        S->cover.floor - LEAN_ROUND(d) * S->crmax > 2 * typ)
+    /* no root hides in [0, hi]: the search's cover proves its part of it
+     * where its floor clears twice the typical rounding, and the
+     * exclusion test takes the rest (most searches start at a
+     * neighbour's root and cover all but a sliver before it) */
+    double typ = UNC_TYPICAL * e, lo = 0, p[NMAX];
+    if (S->cover.floor - LEAN_ROUND(d) * S->crmax > 2 * typ)
+        lo = as__fmin(S->cover.upto, hi);
+    if (lo >= hi)
         return 0;
-    return exclusion_near(d, S->cr, typ, hi) < 2;
+    restrict_to(d, S->cr, lo, hi, p);
+    return exclusion_near(d, p, typ, 1.0) < 2;
 }
 
 /* A ray through slab `slot` at pixel column col of its tile, at v:
@@ -1082,6 +1088,34 @@ static const double *sample_tv(const frame_in *F, sample_tables *st, int r,
     return tv;
 }
 
+/* A slab error bound (relative to the slab's largest coefficient) from
+ * which a sample's answer gets the uncertain test. Below it only a ray
+ * that grazes the surface could be in doubt, and a sample is a quarter
+ * of its pixel: Chmutov 16 (bound about 1e-13) had 1 sample in doubt of
+ * 163,000 at 512², the test cost 8% of its frame's instructions, and the
+ * sextic's and Kummer's had none. Chmutov 24 and T_32, whose bounds reach
+ * 1e-9 and 1e-8, have thousands (docs/DESIGN.md). */
+#define SAMPLE_CHECK_ERR 1e-11
+/* The antialiasing pass's flags in frame_in.unc (edge_rows). */
+enum { UNC_EDGE = 1, UNC_WAS = 2 };
+
+/* The first root of c on [ta, tb] (slab t), or -1, without the record
+ * the uncertain test needs; hint as slab_root's. */
+static double sample_root(const frame_in *F, const double *c, double ta,
+                          double tb, double hint)
+{
+    double cr[NMAX], t;
+    lean_cover cover;
+    if (!sign_change(F->n, c))
+        return -1;
+    restrict_to(F->d, c, ta, tb, cr);
+    hint = hint >= ta && hint <= tb ? (hint - ta) / (tb - ta) : -1;
+    if (find_root(F, cr, hint, &t, &cover) == AS_ROOT_NONE ||
+        !(t >= 0 && t <= 1))
+        return -1;
+    return ta + t * (tb - ta);
+}
+
 /* A sample's answer: RGBA with alpha 1 on a hit, 0 on a miss, and
  * SAMPLE_IN_DOUBT with the first slab in doubt in out[0] where the
  * uncertain test cannot vouch for it (then it is traced again from f). */
@@ -1096,7 +1130,9 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
     int r = k >> 1;
     double ox = (k & 1) * 0.5 - 0.25, oy = r * 0.5 - 0.25;
     double px = p + ox, py = q + oy, n[3], f[3], a, b;
-    double w = F->depth[(size_t)q * F->fr->width + p]; /* the pixel's hit */
+    size_t idx = (size_t)q * F->fr->width + p;
+    double w = F->depth[idx]; /* the pixel's hit */
+    int was = F->unc[idx] & UNC_WAS;
     double bu[NMAX], dbu[NMAX];
     float rgb[3];
     for (int i = 0; i < 3; i++)
@@ -1112,25 +1148,29 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
     for (int s = 0; s < pl->slabs; s++) {
         const float *sl = sl0 + AS_PLAN_SLOT_FLOATS * s;
         double ta, tb, e = F->round_err + sl[8];
+        int checked = was || e > SAMPLE_CHECK_ERR;
         search S;
         ray rr;
         if (!slab_interval(sl, a, b, &ta, &tb))
             continue;
         const double *t = sample_t(F, st, r, s, first + s, q, v);
         contract(F->n, F->rl, bu, t, rr.c);
-        if (!sign_change(F->n, rr.c) && !(min_abs(F->n, rr.c) < e))
-            continue; /* a certain miss in this slab */
         /* the pixel's own hit, where it lies in this slab, starts the
          * search (near_root checks that nothing lies before it) */
-        double hint = (w - sl[4]) / (sl[5] - sl[4]);
-        double th = slab_root(F, rr.c, ta, tb,
-                              w >= 0 && hint >= 0 && hint <= 1 ? hint : -1,
-                              &S);
-        if (ray_uncertain(F->d, rr.c, &S, ta, tb, th, sl[5] - sl[4], e)) {
-            out[0] = (float)s;
-            out[3] = SAMPLE_IN_DOUBT;
-            return;
-        }
+        double hint = (w - sl[4]) / (sl[5] - sl[4]), th;
+        hint = w >= 0 && hint >= 0 && hint <= 1 ? hint : -1;
+        if (checked) {
+            if (!sign_change(F->n, rr.c) && !(min_abs(F->n, rr.c) < e))
+                continue; /* a certain miss in this slab */
+            th = slab_root(F, rr.c, ta, tb, hint, &S);
+            if (ray_uncertain(F->d, rr.c, &S, ta, tb, th, sl[5] - sl[4],
+                              e)) {
+                out[0] = (float)s;
+                out[3] = SAMPLE_IN_DOUBT;
+                return;
+            }
+        } else
+            th = sample_root(F, rr.c, ta, tb, hint);
         if (th < 0)
             continue;
         contract(F->n, F->rl, dbu, t, rr.cu);
@@ -1221,8 +1261,9 @@ static void aa_doubt_body(void *arg, int worker, size_t begin, size_t end)
     }
 }
 
-/* Rows begin..end-1: unc[pixel] = 1 where the pixel is a silhouette's
- * (is_edge) in an active tile, else 0. */
+/* Rows begin..end-1: unc[pixel] = UNC_EDGE where the pixel is a
+ * silhouette's (is_edge) in an active tile, plus UNC_WAS where it was in
+ * doubt in the ray pass (its samples then get the uncertain test). */
 static void edge_rows(void *arg, int worker, size_t begin, size_t end)
 {
     const frame_in *F = arg;
@@ -1232,8 +1273,10 @@ static void edge_rows(void *arg, int worker, size_t begin, size_t end)
     for (size_t q = begin; q < end; q++)
         for (int p = 0; p < W; p++)
             F->unc[q * W + p] =
-                pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw] >= 0 &&
-                is_edge(F, p, (int)q);
+                (unsigned char)((F->unc[q * W + p] ? UNC_WAS : 0) |
+                                (pl->tile_slot[(q / pl->th) * pl->tx +
+                                               p / pl->tw] >= 0 &&
+                                 is_edge(F, p, (int)q)));
 }
 
 /* The samples in doubt listed (4 x edge + k) into r->doubt and traced
@@ -1283,7 +1326,7 @@ static as_status antialias(as_cpu_renderer *r, const frame_in *F,
                                            .body = edge_rows, .arg = (void *)F});
     for (int q = 0; q < H; q++)
         for (int p = 0; p < W; p++)
-            if (F->unc[(size_t)q * W + p])
+            if (F->unc[(size_t)q * W + p] & UNC_EDGE)
                 r->edges[ne++] = (uint32_t)p | (uint32_t)q << 16;
     stats->aa_pixels = (int)ne;
     if (ne == 0)
