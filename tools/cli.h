@@ -70,7 +70,7 @@ int cli_gpu_present(void);
  * CLI_CASTER_MAX_DEGREE) and pixel count where, without a GPU, the CPU
  * ray caster draws a frame sooner than llvmpipe (what --backend auto
  * takes it for). */
-#define CLI_CASTER_MAX_DEGREE 16
+#define CLI_CASTER_MAX_DEGREE 24
 int cli_caster_fits(const as_scene *s, int w, int h);
 
 /* WxH, each side plain digits in 1..AS_MAX_IMAGE_SIDE; 1 if it is. */

@@ -47,7 +47,7 @@ static const char usage[] =
     "                          first GL back end that starts: EGL device,\n"
     "                          EGL surfaceless, OSMesa); auto takes\n"
     "                          cpu-fast on a machine without a GPU up to\n"
-    "                          degree 16 and 800,000 pixels, else gl\n"
+    "                          degree 24 and 800,000 pixels, else gl\n"
     "      --precision P       auto (default: float, and the pixels float\n"
     "                          cannot be sure of traced again in double),\n"
     "                          float (alone) or double (the same with\n"

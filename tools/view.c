@@ -40,7 +40,7 @@ static const char usage[] =
     "                          (the GL renderer on the window's context)\n"
     "                          or cpu-fast (the CPU ray caster, in double,\n"
     "                          shown in the window); auto takes cpu-fast\n"
-    "                          on a machine without a GPU up to degree 16,\n"
+    "                          on a machine without a GPU up to degree 24,\n"
     "                          unless --precision float or G (singular\n"
     "                          points, GL only) asks for GL\n"
     "      --script FILE       run the steps of FILE (docs/FORMAT.md)\n"
@@ -550,7 +550,7 @@ static void adapt_scale(viewer *v, double ms, int w, int h)
 }
 
 /* Whether the next frame is the CPU ray caster's: with --backend
- * cpu-fast, or auto on a machine without a GPU up to degree 16, where the
+ * cpu-fast, or auto on a machine without a GPU up to degree 24, where the
  * caster draws about as fast as llvmpipe or faster and has no shaders to
  * compile; never for what only GL draws (float, singular points). Not by
  * the frame's size as algsurf-render picks: a window's moving and still
