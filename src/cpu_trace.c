@@ -197,6 +197,44 @@ static double horner(int d, const double *cb, double x)
     return v * p;
 }
 
+/* horner(d, cb, x) into *f and horner(d - 1, db, x) into *fp (d >= 1)
+ * in one pass: the same operations in the same order as two calls (the
+ * same bits), sharing x / (1-x) and the powers, with the two chains of
+ * multiply-adds in flight together (a Newton step's value and slope:
+ * two calls were 10% of the Barth sextic's frame). */
+static void horner_pair(int d, const double *cb, const double *db, double x,
+                        double *f, double *fp)
+{
+    double s = 1 - x, v, w, p = 1, pw;
+    if (x <= 0.5) {
+        double q = x / s;
+        v = cb[d];
+        w = db[d - 1];
+        for (int k = d - 1; k >= 1; k--) {
+            v = v * q + cb[k];
+            w = w * q + db[k - 1];
+            p *= s;
+        }
+        pw = p;
+        v = v * q + cb[0];
+        p *= s;
+    } else {
+        double q = s / x;
+        v = cb[0];
+        w = db[0];
+        for (int k = 1; k <= d - 1; k++) {
+            v = v * q + cb[k];
+            w = w * q + db[k];
+            p *= x;
+        }
+        pw = p;
+        v = v * q + cb[d];
+        p *= x;
+    }
+    *f = v * p;
+    *fp = w * pw;
+}
+
 /* sum_k c_k B_k^d(t), O(d). */
 static double eval(int d, const double *c, double t)
 {
@@ -215,49 +253,137 @@ static void deriv(int d, const double *c, double *dc)
         dc[k] = d * (c[k + 1] - c[k]);
 }
 
-/* De Casteljau in place: c becomes its piece on [0, t] (keep_left) or
- * on [t, 1]; the left piece's points are the first of each level, the
- * right piece's the last. as_bern_subdivide's arithmetic without its
- * copies, for the many small restrictions of a frame. */
+/* De Casteljau: c becomes its piece on [0, t] (keep_left) or on [t, 1];
+ * the left piece's points are the first of each level, the right piece's
+ * the last. as_bern_subdivide's arithmetic without its copies, for the
+ * many small restrictions of a frame. Each kernel below is written twice:
+ * as a loop over any degree, and (casteljau_*) inlined at each constant
+ * degree up to CASTELJAU_UNROLLED, where its loops unroll completely and
+ * the coefficients stay in registers, so that each level waits on the
+ * last one's arithmetic, not on its stores. The same operations in the
+ * same order either way: the same bits (docs/DESIGN.md, "The CPU ray
+ * caster": Chmutov 16's frame in 0.76 of the instructions). */
+#define CASTELJAU_UNROLLED 16
+#define CASTELJAU_DEGREES(X)                                                  \
+    X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) X(12) X(13)      \
+    X(14) X(15) X(16)
+
+/* x on [0, t], in place; the unrolled kernel and the loop. */
+#define CASTELJAU_LEFT(d, x, t, UNROLL)                                       \
+    do {                                                                      \
+        double s_ = 1 - (t);                                                  \
+        _Pragma(UNROLL) for (int r = 1; r <= (d); r++)                        \
+            _Pragma(UNROLL) for (int i = (d); i >= r; i--)                    \
+                (x)[i] = s_ * (x)[i - 1] + (t) * (x)[i];                      \
+    } while (0)
+
+/* x on [t, 1], in place. */
+#define CASTELJAU_RIGHT(d, x, t, UNROLL)                                      \
+    do {                                                                      \
+        double s_ = 1 - (t);                                                  \
+        _Pragma(UNROLL) for (int r = 1; r <= (d); r++)                        \
+            _Pragma(UNROLL) for (int i = 0; i <= (d) - r; i++)                \
+                (x)[i] = s_ * (x)[i] + (t) * (x)[i + 1];                      \
+    } while (0)
+
+/* Both pieces at t: l gets [0, t], x becomes [t, 1]. */
+#define CASTELJAU_SPLIT(d, x, t, l, UNROLL)                                   \
+    do {                                                                      \
+        double s_ = 1 - (t);                                                  \
+        _Pragma(UNROLL) for (int r = 0; r <= (d); r++) {                      \
+            (l)[r] = (x)[0];                                                  \
+            _Pragma(UNROLL) for (int i = 0; i < (d) - r; i++)                 \
+                (x)[i] = s_ * (x)[i] + (t) * (x)[i + 1];                      \
+        }                                                                     \
+    } while (0)
+
+#define FULL "GCC unroll 33"
+#define LOOP "GCC unroll 4"
+
+/* d + 1 coefficients from `from` into `to` (unrolled with the kernels). */
+static inline __attribute__((always_inline)) void
+coef_copy(int d, const double *from, double *to)
+{
+    _Pragma(FULL) for (int i = 0; i <= d; i++) to[i] = from[i];
+}
+
+static inline __attribute__((always_inline)) void
+casteljau_left(int d, double *c, double t)
+{
+    double x[NMAX];
+    coef_copy(d, c, x);
+    CASTELJAU_LEFT(d, x, t, FULL);
+    coef_copy(d, x, c);
+}
+
+static inline __attribute__((always_inline)) void
+casteljau_split(int d, double *c, double t, double *l)
+{
+    double x[NMAX];
+    coef_copy(d, c, x);
+    CASTELJAU_SPLIT(d, x, t, l, FULL);
+    coef_copy(d, x, c);
+}
+
+static inline __attribute__((always_inline)) void
+casteljau_restrict(int d, const double *c, double ta, double tb,
+                   double *out)
+{
+    double x[NMAX];
+    coef_copy(d, c, x);
+    if (tb < 1)
+        CASTELJAU_LEFT(d, x, tb, FULL);
+    if (ta > 0)
+        CASTELJAU_RIGHT(d, x, ta / tb, FULL);
+    coef_copy(d, x, out);
+}
+
 static void keep_left(int d, double *c, double t)
 {
-    double s = 1 - t;
-    for (int r = 1; r <= d; r++)
-#pragma GCC unroll 4
-        for (int i = d; i >= r; i--)
-            c[i] = s * c[i - 1] + t * c[i];
-}
-
-static void keep_right(int d, double *c, double t)
-{
-    double s = 1 - t;
-    for (int r = 1; r <= d; r++)
-#pragma GCC unroll 4
-        for (int i = 0; i <= d - r; i++)
-            c[i] = s * c[i] + t * c[i + 1];
-}
-
-/* Both pieces at t: l gets [0, t], c becomes [t, 1]. */
-static void split(int d, double *c, double t, double *l)
-{
-    double s = 1 - t;
-    for (int r = 0; r <= d; r++) {
-        l[r] = c[0];
-#pragma GCC unroll 4
-        for (int i = 0; i < d - r; i++)
-            c[i] = s * c[i] + t * c[i + 1];
+    switch (d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        casteljau_left(D, c, t);                                              \
+        return;
+        CASTELJAU_DEGREES(CASE)
+#undef CASE
+    default:
+        CASTELJAU_LEFT(d, c, t, LOOP);
     }
 }
 
-/* c restricted to [ta, tb] into out. */
+static void split(int d, double *c, double t, double *l)
+{
+    switch (d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        casteljau_split(D, c, t, l);                                          \
+        return;
+        CASTELJAU_DEGREES(CASE)
+#undef CASE
+    default:
+        CASTELJAU_SPLIT(d, c, t, l, LOOP);
+    }
+}
+
+/* c restricted to [ta, tb] (ta < tb) into out. */
 static void restrict_to(int d, const double *c, double ta, double tb,
                         double *out)
 {
-    memcpy(out, c, (size_t)(d + 1) * sizeof *c);
-    if (tb < 1)
-        keep_left(d, out, tb);
-    if (ta > 0)
-        keep_right(d, out, ta / tb);
+    switch (d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        casteljau_restrict(D, c, ta, tb, out);                                \
+        return;
+        CASTELJAU_DEGREES(CASE)
+#undef CASE
+    default:
+        memcpy(out, c, (size_t)(d + 1) * sizeof *c);
+        if (tb < 1)
+            CASTELJAU_LEFT(d, out, tb, LOOP);
+        if (ta > 0)
+            CASTELJAU_RIGHT(d, out, ta / tb, LOOP);
+    }
 }
 
 /* ---- the uncertain test (glsl/trace.glsl, with the bound e the same
@@ -433,7 +559,8 @@ static double newton_root(int d, const double *c, double x, double tol)
     for (int k = 0; k < d; k++)
         db[k] = d * (c[k + 1] - c[k]) * binom[d - 1][k];
     for (int it = 0; it < NEWTON_STEPS; it++) {
-        double f = horner(d, cb, x), fp = horner(d - 1, db, x);
+        double f, fp;
+        horner_pair(d, cb, db, x, &f, &fp);
         if (f == 0)
             return x;
         if ((f > 0) == (c[0] > 0))
