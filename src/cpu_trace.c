@@ -162,14 +162,29 @@ static void basis(int d, double t, double *b)
         b[k] = binom[d][k] * tp * sp[d - k];
 }
 
-/* The basis and its derivative: B_k^d'(t) = d (B_{k-1}^{d-1} - B_k^{d-1}). */
+/* The basis and its derivative: B_k^d'(t) = d (B_{k-1}^{d-1} - B_k^{d-1}),
+ * the basis of degree d - 1 from the same powers as basis() makes them
+ * (the same bits as a second call, which cost as much again). */
 static void basis_d(int d, double t, double *b, double *db)
 {
-    double bl[NMAX];
-    basis(d, t, b);
-    basis(d - 1, t, bl);
-    for (int i = 0; i <= d; i++)
-        db[i] = d * ((i > 0 ? bl[i - 1] : 0) - (i < d ? bl[i] : 0));
+    double s = 1 - t, sp[NMAX], bl[NMAX];
+    if (d < 1) { /* a constant */
+        b[0] = 1, db[0] = 0;
+        return;
+    }
+    sp[0] = 1;
+    for (int k = 1; k <= d; k++)
+        sp[k] = sp[k - 1] * s;
+    double tp = 1;
+    for (int k = 0; k < d; k++, tp *= t) {
+        b[k] = binom[d][k] * tp * sp[d - k];
+        bl[k] = binom[d - 1][k] * tp * sp[d - 1 - k];
+    }
+    b[d] = binom[d][d] * tp * sp[0];
+    db[0] = d * (0 - bl[0]);
+    for (int i = 1; i < d; i++)
+        db[i] = d * (bl[i - 1] - bl[i]);
+    db[d] = d * (bl[d - 1] - 0);
 }
 
 /* sum_k cb_k x^k (1-x)^(d-k), cb_k = c_k C(d, k): Horner's scheme in
