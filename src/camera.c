@@ -13,20 +13,9 @@
 #include <math.h>
 #include <string.h>
 
-void as__cross(const double a[3], const double b[3], double out[3])
-{
-    double r[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                   a[0] * b[1] - a[1] * b[0]};
-    memcpy(out, r, sizeof r);
-}
-
 double as__normalize(double v[3])
 {
-    double n = sqrt(as__dot(v, v));
-    if (n > 0)
-        for (int i = 0; i < 3; i++)
-            v[i] /= n;
-    return n;
+    return as__unit3(v);
 }
 
 static void axpy3(const double a[3], double s, const double b[3], double o[3])
@@ -424,35 +413,7 @@ int as_clip_interval(const as_clip *clip_in, const double n[3],
 {
     as_clip clip;
     as_clip_resolve(clip_in, &clip);
-    double d[3] = {f[0] - n[0], f[1] - n[1], f[2] - n[2]};
-    double a = 0, b = 1;
-    if (clip.kind == AS_CLIP_SPHERE) {
-        double oc[3] = {n[0] - clip.center[0], n[1] - clip.center[1],
-                        n[2] - clip.center[2]};
-        double A = as__dot(d, d), B = as__dot(oc, d);
-        double C = as__dot(oc, oc) - clip.radius * clip.radius;
-        double disc = B * B - A * C;
-        if (A == 0 || disc < 0)
-            return 0;
-        double sq = sqrt(disc);
-        a = as__fmax(a, (-B - sq) / A);
-        b = as__fmin(b, (-B + sq) / A);
-    } else if (clip.kind == AS_CLIP_BOX) {
-        for (int i = 0; i < 3; i++) {
-            if (d[i] == 0) {
-                if (n[i] < clip.lo[i] || n[i] > clip.hi[i])
-                    return 0;
-                continue;
-            }
-            double t0 = (clip.lo[i] - n[i]) / d[i];
-            double t1 = (clip.hi[i] - n[i]) / d[i];
-            a = as__fmax(a, as__fmin(t0, t1));
-            b = as__fmin(b, as__fmax(t0, t1));
-        }
-    }
-    *w0 = a;
-    *w1 = b;
-    return b > a;
+    return as__clip_span(&clip, n, f, w0, w1);
 }
 
 /* ---- tiles ---- */

@@ -895,7 +895,7 @@ static void surface_normal(const frame_in *F, const float *sl, double px,
     double det = as__dot(J[0], bc);
     for (int i = 0; i < 3; i++)
         out[i] = (dg[0] * bc[i] + dg[1] * ca[i] + dg[2] * ab[i]) / det;
-    if (!(as__normalize(out) > 0))
+    if (!(as__unit3(out) > 0))
         for (int i = 0; i < 3; i++)
             out[i] = -fr->forward[i];
 }
@@ -918,7 +918,7 @@ static int shade_hit(const frame_in *F, const float *sl, double px,
         return 0;
     for (int i = 0; i < 3; i++)
         view[i] = n[i] - f[i];
-    as__normalize(view);
+    as__unit3(view);
     as__shade_lit(&F->style, (const double(*)[3])F->light, nrm, view, rgb);
     return 1;
 }
@@ -985,7 +985,7 @@ static int slab_interval(const float *sl, double a, double b, double *ta,
 static int ray_interval(const frame_in *F, int p, int q, const double n[3],
                         const double f[3], double *a, double *b)
 {
-    if (!as_clip_interval(&F->clip, n, f, a, b))
+    if (!as__clip_span(&F->clip, n, f, a, b)) /* F->clip is resolved */
         return 0;
     const double *wr = F->block_w + 2 * ((size_t)(q / BLOCK) * F->bx +
                                          p / BLOCK);
@@ -1397,7 +1397,7 @@ static void aa_doubt_body(void *arg, int worker, size_t begin, size_t end)
             as_frustum_ray(F->fr, px, py, n, f);
             for (int c = 0; c < 3; c++)
                 view[c] = n[c] - f[c];
-            as__normalize(view);
+            as__unit3(view);
             as__shade(&F->style, F->fr, nrm, view, out);
         }
     }

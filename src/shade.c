@@ -43,7 +43,7 @@ void as__light_world(const as_frustum *fr, const float dir[3],
     for (int i = 0; i < 3; i++)
         out[i] = dir[0] * fr->right[i] + dir[1] * fr->up[i] -
                  dir[2] * fr->forward[i];
-    as__normalize(out);
+    as__unit3(out);
 }
 
 /* x^e for x in [0, 1], the highlight's power: by squaring where e is a
@@ -83,7 +83,7 @@ void as__shade_lit(const as_style *st, const double (*L)[3],
         double H[3];
         for (int i = 0; i < 3; i++)
             H[i] = L[l][i] + view[i];
-        as__normalize(H);
+        as__unit3(H);
         double nl = as__fmax(0, as__dot(n, L[l]));
         double nh =
             nl > 0 ? spec_pow(as__fmax(0, as__dot(n, H)), st->shininess) : 0;
