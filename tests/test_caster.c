@@ -1,7 +1,9 @@
 /*
  * The CPU ray caster (as_cpu_renderer_*, src/cpu_trace.c) against
  * independent answers: the certified renderer (hit/miss and depth on
- * scenes of degree 4 to 24, with their own clips and the default sphere:
+ * scenes of degree 3 to 24 (odd and even: the subdivision kernels are
+ * compiled for each degree up to 16), with their own clips and the
+ * default sphere:
  * among them the Barth decic, where float is wrong without its re-trace,
  * and three where double's first answer is wrong on some pixels and only
  * the re-trace of its uncertain pixels puts them right: crixxi and
@@ -36,7 +38,8 @@ static const scene_case cases[] = {
     {"daisy.surf", 1, 128},       {"seepferdchen.surf", 1, 96},
     {"sarti12.surf", 0, 96},      {"chmutov16.surf", 0, 64},
     {"crixxi.surf", 1, 96},       {"seepferdchen.surf", 0, 96},
-    {"chmutov24.surf", 1, 64}};
+    {"chmutov24.surf", 1, 64},    {"cayley.surf", 0, 96},
+    {"quintic15.surf", 0, 96},    {"labs7.surf", 0, 96}};
 #define NCASES ((int)(sizeof cases / sizeof cases[0]))
 
 static void load_case(const scene_case *c, as_scene *s)
