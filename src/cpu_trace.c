@@ -286,29 +286,29 @@ static void deriv(int d, const double *c, double *dc)
 /* x on [0, t], in place; the unrolled kernel and the loop. */
 #define CASTELJAU_LEFT(d, x, t, UNROLL)                                       \
     do {                                                                      \
-        double s_ = 1 - (t);                                                  \
+        double t_ = (t), s_ = 1 - t_;                                         \
         _Pragma(UNROLL) for (int r = 1; r <= (d); r++)                        \
             _Pragma(UNROLL) for (int i = (d); i >= r; i--)                    \
-                (x)[i] = s_ * (x)[i - 1] + (t) * (x)[i];                      \
+                (x)[i] = s_ * (x)[i - 1] + t_ * (x)[i];                       \
     } while (0)
 
 /* x on [t, 1], in place. */
 #define CASTELJAU_RIGHT(d, x, t, UNROLL)                                      \
     do {                                                                      \
-        double s_ = 1 - (t);                                                  \
+        double t_ = (t), s_ = 1 - t_;                                         \
         _Pragma(UNROLL) for (int r = 1; r <= (d); r++)                        \
             _Pragma(UNROLL) for (int i = 0; i <= (d) - r; i++)                \
-                (x)[i] = s_ * (x)[i] + (t) * (x)[i + 1];                      \
+                (x)[i] = s_ * (x)[i] + t_ * (x)[i + 1];                       \
     } while (0)
 
 /* Both pieces at t: l gets [0, t], x becomes [t, 1]. */
 #define CASTELJAU_SPLIT(d, x, t, l, UNROLL)                                   \
     do {                                                                      \
-        double s_ = 1 - (t);                                                  \
+        double t_ = (t), s_ = 1 - t_;                                         \
         _Pragma(UNROLL) for (int r = 0; r <= (d); r++) {                      \
             (l)[r] = (x)[0];                                                  \
             _Pragma(UNROLL) for (int i = 0; i < (d) - r; i++)                 \
-                (x)[i] = s_ * (x)[i] + (t) * (x)[i + 1];                      \
+                (x)[i] = s_ * (x)[i] + t_ * (x)[i + 1];                       \
         }                                                                     \
     } while (0)
 
