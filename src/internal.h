@@ -205,6 +205,18 @@ void as__program_eval(const as_program *p, int n, const double *x,
                       const double *y, const double *z, double *work,
                       double *out);
 
+/* as__program_eval's values (the same bits) and into err[i] a bound on
+ * |out[i] - f(x[i], y[i], z[i])|, f's exact value at the point, with
+ * each constant taken as rounded once: a running error bound carried
+ * through the operations from the values computed (Higham, "Accuracy and
+ * Stability of Numerical Algorithms", 3.3), where an a-priori bound
+ * grows with the operands' magnitudes: the Chebyshev recurrence's at
+ * |x| = 1 as (1 + sqrt 2)^d. work: as__program_err_work_size doubles. */
+void as__program_eval_err(const as_program *p, int n, const double *x,
+                          const double *y, const double *z, double *work,
+                          double *out, double *err);
+size_t as__program_err_work_size(const as_program *p);
+
 /* f and its gradient at x by forward differentiation (program_grad.c):
  * out = (f, df/dx, df/dy, df/dz); work holds as__program_work_size
  * doubles. The cost is about as__program_gradient_cost multiply-adds. */

@@ -30,12 +30,12 @@
 /* Width in w the ball fall-back isolates the root to. */
 #define BALL_TOL_W 1e-12
 
-/* The work space: the m = d+3 points' x, y, z and f,
+/* The work space: the m = d+3 points' x, y, z, f and f's rounding bound,
  * the Bernstein basis at the d+1 nodes (as__retrace_work_init), and the
- * program's stacks (as__program_eval's, or abs_bound's). */
+ * program's stacks (as__program_eval_err's). */
 static size_t basis_at(int d)
 {
-    return 4 * (size_t)(d + 3);
+    return 5 * (size_t)(d + 3);
 }
 
 static size_t stacks_at(int d)
@@ -45,7 +45,7 @@ static size_t stacks_at(int d)
 
 size_t as__retrace_work_size(const as_equation *eq)
 {
-    return stacks_at(eq->poly.deg) + as__program_work_size(&eq->prog);
+    return stacks_at(eq->poly.deg) + as__program_err_work_size(&eq->prog);
 }
 
 void as__retrace_work_init(const as_equation *eq, double *work)
@@ -66,87 +66,6 @@ typedef struct ray_ctx {
 
 #define U_DBL (0.5 * 2.220446049250313e-16) /* unit roundoff */
 
-/* (A, k) of a product: the magnitudes multiply, the rounding counts add
- * and the product's own rounding is one more. */
-static inline void mul_abs(double *a, double *k, double b, double kb)
-{
-    *a *= b;
-    *k += kb + 1;
-}
-
-/* A bound on |fl(f(x)) - f(x)|, f(x) the program's exact value and fl its
- * value in double, for every point x with |x_i| <= ax[i]: by induction
- * over the operations, a value computed with k roundings from exact
- * operands is within gamma_k = k u / (1 - k u) of it relative to A, the
- * program run on |x| and |constants| with subtraction as addition (A
- * grows with each |x_i|, so the largest |x_i| bound it everywhere):
- * sums take the larger k plus one, products the sum plus one, constants
- * one (they are rounded). stack: 2 (max_stack + nslots) doubles. */
-static double abs_bound(const as_program *p, const double ax[3],
-                        double *stack)
-{
-    int rows = p->max_stack + p->nslots, sp = 0;
-    double *A = stack, *K = stack + rows, *sa = A + p->max_stack;
-    double *sk = K + p->max_stack;
-    for (int o = 0; o < p->nops; o++) {
-        int arg = p->ops[o].arg, t = sp - 1;
-        switch (p->ops[o].op) {
-        case AS_OP_CONST:
-            A[sp] = fabs(p->consts[arg]);
-            K[sp++] = 1;
-            break;
-        case AS_OP_VAR:
-            A[sp] = ax[arg];
-            K[sp++] = 0;
-            break;
-        case AS_OP_LOAD:
-            A[sp] = sa[arg];
-            K[sp++] = sk[arg];
-            break;
-        case AS_OP_STORE:
-            sa[arg] = A[t];
-            sk[arg] = K[t];
-            sp--;
-            break;
-        case AS_OP_ADD:
-        case AS_OP_SUB:
-            A[t - 1] += A[t];
-            /* counts, never NaN: a comparison, not a call to fmax */
-            K[t - 1] = (K[t - 1] > K[t] ? K[t - 1] : K[t]) + 1;
-            sp--;
-            break;
-        case AS_OP_MUL:
-            mul_abs(&A[t - 1], &K[t - 1], A[t], K[t]);
-            sp--;
-            break;
-        case AS_OP_NEG:
-            break;
-        case AS_OP_POW: { /* powi's squarings */
-            double b = A[t], kb = K[t], r = 1, kr = -1; /* r = 1: exact */
-            for (int k = arg; k; k >>= 1) {
-                if (k & 1) {
-                    if (kr < 0) {
-                        r = b;
-                        kr = kb;
-                    } else
-                        mul_abs(&r, &kr, b, kb);
-                }
-                if (k > 1)
-                    mul_abs(&b, &kb, b, kb);
-            }
-            A[t] = r;
-            K[t] = kr;
-            break;
-        }
-        }
-    }
-    double ku = K[0] * U_DBL;
-    if (!(ku < 0.5))
-        return INFINITY;
-    /* gamma_k, and a margin for A's own rounding (a relative gamma_k) */
-    return ku / (1 - ku) * A[0] * (1 + 2 * ku / (1 - ku));
-}
-
 /* The ray's point at global w. */
 static void ray_point(const ray_ctx *R, double w, double x[3])
 {
@@ -154,15 +73,27 @@ static void ray_point(const ray_ctx *R, double w, double x[3])
         x[i] = R->n[i] + w * R->dir[i];
 }
 
+/* f at the n points x, y, z (any n) into v, with a bound on each value's
+ * rounding into ev (as__program_eval_err). */
+static void eval_err(const ray_ctx *R, int n, const double *x,
+                     const double *y, const double *z, double *v, double *ev)
+{
+    double *stack = R->work + stacks_at(R->eq->poly.deg);
+    for (int i = 0; i < n; i += AS_PROGRAM_BATCH)
+        as__program_eval_err(&R->eq->prog, AS_MIN(AS_PROGRAM_BATCH, n - i),
+                             x + i, y + i, z + i, stack, v + i, ev + i);
+}
+
 /* Bernstein coefficients of f on the ray's piece [a, b] (global w), with
- * f's values left in the work space; the return value
+ * f's values and their rounding bounds left in the work space; the
+ * return value
  * is the interpolation error at two check points relative to the largest
  * coefficient. */
 static double piece_coeffs(ray_ctx *R, double a, double b, double *c)
 {
     int d = R->eq->poly.deg, n = d + 1, m = n + 2;
     const as_colloc *col = as_colloc_get(d);
-    double *x = R->work, *y = x + m, *z = y + m, *v = z + m;
+    double *x = R->work, *y = x + m, *z = y + m, *v = z + m, *ev = v + m;
     double t[AS_MAX_DEGREE + 3];
     memcpy(t, col->t, (size_t)n * sizeof *t);
     t[n] = 0.25 * (col->t[0] + col->t[1]); /* off the nodes */
@@ -174,7 +105,7 @@ static double piece_coeffs(ray_ctx *R, double a, double b, double *c)
         y[r] = p[1];
         z[r] = p[2];
     }
-    as__equation_eval_points(R->eq, m, x, y, z, R->work + stacks_at(d), v);
+    eval_err(R, m, x, y, z, v, ev);
     double cmax = 0;
     for (int k = 0; k < n; k++) {
         double s = 0;
@@ -194,52 +125,41 @@ static double piece_coeffs(ray_ctx *R, double a, double b, double *c)
 /* A bound on |p - q| over the piece [a, b], p f's ray polynomial there
  * and q = sum c_k B_k the interpolant: p - q has degree d, so it is at
  * most the Lebesgue constant of the d+1 Chebyshev nodes (Rivlin: below
- * (2/pi) ln(d+1) + 1) times its largest value at the nodes, and there it
- * is at most f's rounding bound (abs_bound) plus q's measured residual
- * (and the rounding of measuring it). The values are piece_coeffs'. */
-static double interp_bound(ray_ctx *R, double a, double b, const double *c,
-                           double cmax)
+ * (2/pi) ln(d+1) + 1) times its largest value at the nodes, and at a node
+ * it is at most f's rounding bound there plus q's measured residual (and
+ * the rounding of measuring it). The values and bounds are
+ * piece_coeffs'. */
+static double interp_bound(const ray_ctx *R, const double *c, double cmax)
 {
     int d = R->eq->poly.deg, n = d + 1, m = n + 2;
-    const double *v = R->work + 3 * m, *basis = R->work + basis_at(d);
-    double pa[3], pb[3], ax[3];
-    ray_point(R, a, pa);
-    ray_point(R, b, pb);
-    for (int i = 0; i < 3; i++) /* |x_i| is largest at an end */
-        ax[i] = fmax(fabs(pa[i]), fabs(pb[i]));
+    const double *v = R->work + 3 * m, *ev = v + m;
+    const double *basis = R->work + basis_at(d);
     double worst = 0;
     for (int r = 0; r < n; r++) {
         double q = 0;
         for (int k = 0; k < n; k++)
             q += basis[r * n + k] * c[k];
-        worst = fmax(worst, fabs(q - v[r]));
+        worst = fmax(worst, fabs(q - v[r]) + ev[r]);
     }
-    worst += abs_bound(&R->eq->prog, ax, R->work + stacks_at(d));
     double lebesgue = 2 / M_PI * log(d + 1.0) + 1;
     return lebesgue * (worst + 4 * (d + 1) * U_DBL * cmax);
 }
 
 /* f's signs at global w0 and w1 where its rounding bound makes them
- * certain, else 0: one batch of the program for both points and one
- * abs_bound on the larger |x_i| of the two (A grows with each |x_i|, so
- * that bound holds at both). */
+ * certain, else 0: one batch of the program for both points. */
 static void certain_signs(ray_ctx *R, double w0, double w1, int s[2])
 {
-    double p[2][3], ax[3], x[2], y[2], z[2], v[2];
+    double p[2][3], x[2], y[2], z[2], v[2], e[2];
     ray_point(R, w0, p[0]);
     ray_point(R, w1, p[1]);
-    for (int i = 0; i < 3; i++)
-        ax[i] = fmax(fabs(p[0][i]), fabs(p[1][i]));
     for (int k = 0; k < 2; k++) {
         x[k] = p[k][0];
         y[k] = p[k][1];
         z[k] = p[k][2];
     }
-    double *stack = R->work + stacks_at(R->eq->poly.deg);
-    as__equation_eval_points(R->eq, 2, x, y, z, stack, v);
-    double e = abs_bound(&R->eq->prog, ax, stack);
+    eval_err(R, 2, x, y, z, v, e);
     for (int k = 0; k < 2; k++)
-        s[k] = v[k] > e ? 1 : v[k] < -e ? -1 : 0;
+        s[k] = v[k] > e[k] ? 1 : v[k] < -e[k] ? -1 : 0;
 }
 
 /* 1 if the polygon c, within margin of f's, proves no root: every piece
@@ -276,7 +196,7 @@ static int certain(ray_ctx *R, double a, double b, const double *c,
     double cmax = 0;
     for (int k = 0; k <= d; k++)
         cmax = fmax(cmax, fabs(c[k]));
-    double margin = interp_bound(R, a, b, c, cmax) +
+    double margin = interp_bound(R, c, cmax) +
                     4 * (CHECK_DEPTH + 2) * (d + 1) * U_DBL * cmax;
     if (!isfinite(margin))
         return 0;

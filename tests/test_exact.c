@@ -227,23 +227,32 @@ static void gen_expr(gen *g, int depth, int nbind, int *deg)
     }
 }
 
+/* A random equation's text into g: up to two bindings, then the
+ * equation; its degree bound into *deg. */
+static void random_text(gen *g, int *deg)
+{
+    g->n = 0;
+    g->buf[0] = '\0';
+    int nbind = pick(3);
+    for (int i = 0; i < nbind; i++) {
+        char tmp[16];
+        snprintf(tmp, sizeof tmp, "b%d = ", i);
+        put(g, tmp);
+        gen_expr(g, 1, i, deg);
+        put(g, i % 2 ? ";" : "\n");
+    }
+    gen_expr(g, 4, nbind, deg);
+}
+
 static void test_expand_random(void **state)
 {
     (void)state;
     tu_seed(7);
     int compared = 0;
     for (int t = 0; t < 300; t++) {
-        gen g = {.n = 0};
-        g.buf[0] = '\0';
-        int nbind = pick(3), d;
-        for (int i = 0; i < nbind; i++) {
-            char tmp[16];
-            snprintf(tmp, sizeof tmp, "b%d = ", i);
-            put(&g, tmp);
-            gen_expr(&g, 1, i, &d);
-            put(&g, i % 2 ? ";" : "\n");
-        }
-        gen_expr(&g, 4, nbind, &d);
+        gen g;
+        int d;
+        random_text(&g, &d);
         if (d > 24)
             continue;
         as_equation *eq = NULL;
@@ -599,6 +608,132 @@ static void test_ball_ray_sphere(void **state)
     as_equation_destroy(eq);
 }
 
+/* ---- f's running rounding bound (as__program_eval_err) ---- */
+
+/* The program at x in balls of `prec` bits, its double constants and x
+ * taken exactly: f's exact value there, to within the ball. */
+static void program_ball(const as_program *p, const double x[3], arb_t out,
+                         slong prec)
+{
+    arb_ptr st = _arb_vec_init(p->max_stack + p->nslots);
+    arb_ptr slot = st + p->max_stack;
+    int sp = 0;
+    for (int o = 0; o < p->nops; o++) {
+        int arg = p->ops[o].arg;
+        switch (p->ops[o].op) {
+        case AS_OP_CONST: arb_set_d(st + sp++, p->consts[arg]); break;
+        case AS_OP_VAR: arb_set_d(st + sp++, x[arg]); break;
+        case AS_OP_LOAD: arb_set(st + sp++, slot + arg); break;
+        case AS_OP_STORE: arb_set(slot + arg, st + --sp); break;
+        case AS_OP_ADD: sp--; arb_add(st + sp - 1, st + sp - 1, st + sp, prec); break;
+        case AS_OP_SUB: sp--; arb_sub(st + sp - 1, st + sp - 1, st + sp, prec); break;
+        case AS_OP_MUL: sp--; arb_mul(st + sp - 1, st + sp - 1, st + sp, prec); break;
+        case AS_OP_NEG: arb_neg(st + sp - 1, st + sp - 1); break;
+        case AS_OP_POW: arb_pow_ui(st + sp - 1, st + sp - 1, (ulong)arg, prec); break;
+        }
+    }
+    arb_set(out, st);
+    _arb_vec_clear(st, p->max_stack + p->nslots);
+}
+
+/* At a batch of random points in [-r, r]^3: as__program_eval_err's values
+ * are as__program_eval's bits, and each bound holds against the value in
+ * balls (the ball's distance from the double is at most the bound, the
+ * ball's own radius counted); the largest bound into *worst. */
+static void check_err_bound(const as_equation *eq, double r, const char *what,
+                            double *worst)
+{
+    const as_program *p = &eq->prog;
+    enum { N = AS_PROGRAM_BATCH };
+    double x[N], y[N], z[N], v[N], ve[N], e[N];
+    double *work = malloc(as__program_err_work_size(p) * sizeof *work);
+    assert_non_null(work);
+    for (int i = 0; i < N; i++) {
+        x[i] = tu_uniform(-r, r);
+        y[i] = tu_uniform(-r, r);
+        z[i] = tu_uniform(-r, r);
+    }
+    as__program_eval(p, N, x, y, z, work, v);
+    as__program_eval_err(p, N, x, y, z, work, ve, e);
+    assert_memory_equal(v, ve, sizeof v);
+    arb_t b, d;
+    arb_init(b);
+    arb_init(d);
+    for (int i = 0; i < N; i++) {
+        const double pt[3] = {x[i], y[i], z[i]};
+        program_ball(p, pt, b, 1024);
+        arb_set_d(d, v[i]);
+        arb_sub(b, b, d, 1024);
+        arf_t ub;
+        arf_init(ub);
+        arb_get_abs_ubound_arf(ub, b, 64);
+        double off = arf_get_d(ub, ARF_RND_UP);
+        arf_clear(ub);
+        if (!(off <= e[i]))
+            fail_msg("%s at (%.17g, %.17g, %.17g): f = %.17g, off by %g, "
+                     "bound %g", what, x[i], y[i], z[i], v[i], off, e[i]);
+        *worst = fmax(*worst, e[i]);
+    }
+    arb_clear(b);
+    arb_clear(d);
+    free(work);
+}
+
+/* The bound holds on the gallery, on T_32 (x_k = 2 x x_(k-1) - x_(k-2))
+ * from |x| <= 1/4 to |x| <= 3, and on random equations of the whole
+ * grammar. It is the point's own: the recurrence's bound grows as
+ * (|x| + sqrt(x^2 + 1))^32 u, so at |x| <= 1/2 it stays below 2e-9,
+ * where the a-priori bound from |x| that the re-trace took before is
+ * 1e-7, and 0.1 for a piece of a ray that reaches |x| = 1.05. */
+static void test_program_err_bound(void **state)
+{
+    (void)state;
+    tu_seed(11);
+    double worst = 0;
+    for (int g = 0; g < NGALLERY; g++) {
+        as_scene s;
+        tu_load_surface(&s, gallery[g]);
+        check_err_bound(s.eq, 2.5, gallery[g], &worst);
+        as_scene_free(&s);
+    }
+    char t32[2048];
+    int n = snprintf(t32, sizeof t32, "x0 = 1; x1 = x; y0 = 1; y1 = y; "
+                                      "z0 = 1; z1 = z\n");
+    for (int k = 2; k <= 32; k++)
+        n += snprintf(t32 + n, sizeof t32 - (size_t)n,
+                      "x%d = 2*x*x%d - x%d; y%d = 2*y*y%d - y%d; "
+                      "z%d = 2*z*z%d - z%d\n",
+                      k, k - 1, k - 2, k, k - 1, k - 2, k, k - 1, k - 2);
+    snprintf(t32 + n, sizeof t32 - (size_t)n, "x32 + y32 + z32 + 1\n");
+    as_equation *eq = NULL;
+    TU_OK(as_equation_parse(t32, "<T32>", 1, NULL, 0, &eq));
+    assert_int_equal(as_equation_degree(eq), 32);
+    static const double range[] = {0.25, 0.5, 0.75, 1.05, 3};
+    for (int r = 0; r < 5; r++) {
+        worst = 0;
+        for (int k = 0; k < 4; k++)
+            check_err_bound(eq, range[r], "T_32", &worst);
+        printf("    T_32 at |x| <= %g: bound at most %.3g\n", range[r], worst);
+        if (range[r] == 0.5)
+            assert_true(worst < 1e-8); /* measured 1.6e-9 */
+    }
+    as_equation_destroy(eq);
+    int checked = 0;
+    for (int t = 0; t < 200; t++) {
+        gen g;
+        int d;
+        random_text(&g, &d);
+        if (as_equation_parse(g.buf, "<random>", 1, NULL, 0, &eq) != AS_OK)
+            continue;
+        check_err_bound(eq, 4, g.buf, &worst);
+        as_equation_destroy(eq);
+        checked++;
+    }
+    printf("    %d random equations: every bound holds\n", checked);
+    assert_true(checked > 150);
+    flint_cleanup();
+}
+
 /* The Chmutov surface of degree 24 in the default clip sphere at 256^2:
  * pixels where the double re-trace without its rounding check drew a hit
  * 0.016 behind the certified first sheet (44, 177) or lost the hit
@@ -668,6 +803,7 @@ int main(void)
         cmocka_unit_test(test_compare),
         cmocka_unit_test(test_bad_arguments),
         cmocka_unit_test(test_ball_ray_sphere),
+        cmocka_unit_test(test_program_err_bound),
         cmocka_unit_test(test_retrace_chmutov24),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -469,22 +469,15 @@ static void test_precision_auto(void **state)
     as_renderer_destroy(r);
 }
 
-/* The same frame on one CPU thread and on three (the plan and the
- * double re-trace on a pool, src/pool.c): surf's degree-16 scene, default
- * options (precision auto, antialiasing), where many pixels are traced
- * again and some of them in ball arithmetic; colour, depth and the plan's
- * statistics identical, and a negative count refused. */
-static void test_threads_same_frame(void **state)
+/* Scene s drawn on one CPU thread and on three (the plan and the double
+ * re-trace on a pool, src/pool.c), default options: colour, depth and
+ * the plan's statistics identical; the first draw's statistics into
+ * *st. */
+static void same_on_threads(as_renderer *r, const as_scene *s,
+                            as_render_stats *out)
 {
-    (void)state;
-    TU_NEEDS_GL();
-    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
     int w = 128, h = 120;
     size_t n = (size_t)w * h;
-    as_scene s;
-    as_scene_init(&s);
-    TU_OK(as_scene_load_file(&s, "bench/scenes/chmutov_pn_16.surf"));
-    TU_OK(as_scene_compile(&s));
     uint8_t *rgba[2];
     float *depth[2];
     as_render_stats st[2];
@@ -494,13 +487,11 @@ static void test_threads_same_frame(void **state)
         assert_non_null(rgba[k]);
         assert_non_null(depth[k]);
         as_render_opts o = {.threads = k ? 3 : 1};
-        TU_OK(as_renderer_draw(r, &s, w, h, &o, &st[k]));
+        TU_OK(as_renderer_draw(r, s, w, h, &o, &st[k]));
         TU_OK(as_renderer_read(r, rgba[k], depth[k]));
     }
     printf("    %d pixels traced again (%d in balls), %d slabs split\n",
            st[0].retraced_pixels, st[0].ball_pixels, st[0].slabs_split);
-    assert_true(st[0].retraced_pixels > 100);
-    assert_true(st[0].ball_pixels > 0);
     assert_memory_equal(rgba[0], rgba[1], 4 * n);
     assert_memory_equal(depth[0], depth[1], n * sizeof *depth[0]);
     assert_int_equal(st[0].retraced_pixels, st[1].retraced_pixels);
@@ -509,12 +500,36 @@ static void test_threads_same_frame(void **state)
     assert_int_equal(st[0].slabs_empty, st[1].slabs_empty);
     assert_int_equal(st[0].octree_cells, st[1].octree_cells);
     assert_int_equal(st[0].aa_pixels, st[1].aa_pixels);
-    as_render_opts bad = {.threads = -1};
-    assert_int_equal(as_renderer_draw(r, &s, w, h, &bad, NULL), AS_ERR_ARG);
     for (int k = 0; k < 2; k++) {
         free(rgba[k]);
         free(depth[k]);
     }
+    *out = st[0];
+}
+
+/* The same frame on one thread and on three: surf's degree-16 scene,
+ * where many pixels are traced again in double, and two spheres 1e-6
+ * apart in w, whose hits double cannot vouch for (no sign change across
+ * its 1e-5 bracket), so they are traced in ball arithmetic on the
+ * workers; and a negative count refused. */
+static void test_threads_same_frame(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    as_scene s;
+    as_render_stats st;
+    as_scene_init(&s);
+    TU_OK(as_scene_load_file(&s, "bench/scenes/chmutov_pn_16.surf"));
+    TU_OK(as_scene_compile(&s));
+    same_on_threads(r, &s, &st);
+    assert_true(st.retraced_pixels > 100);
+    as_render_opts bad = {.threads = -1};
+    assert_int_equal(as_renderer_draw(r, &s, 16, 16, &bad, NULL), AS_ERR_ARG);
+    TU_OK(as_scene_set_equation(&s, "(x^2 + y^2 + z^2 - 1)^2 - 1e-12", NULL));
+    TU_OK(as_scene_compile(&s));
+    same_on_threads(r, &s, &st);
+    assert_true(st.ball_pixels > 20); /* measured 112 */
     as_scene_free(&s);
     as_renderer_destroy(r);
 }

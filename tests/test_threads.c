@@ -223,15 +223,21 @@ static void test_octree_same_on_pool(void **state)
 
 /* ---- the re-trace ---- */
 
-/* surf's degree-16 scene at 64^2, every pixel traced again: some rays go
- * to the ball fall-back (FLINT/Arb on each worker thread); the patches
- * and the count of balled rays are the same on the pool. */
-static void test_retrace_same_on_pool(void **state)
+/* surf's degree-16 scene at 64^2 and two spheres 1e-6 apart in w, every
+ * pixel traced again: the spheres' hits go to the ball fall-back
+ * (FLINT/Arb on each worker thread: double cannot vouch for them, no
+ * sign change across its 1e-5 bracket); the patches and the count of
+ * balled rays are the same on the pool. */
+static void retrace_on_pool(const char *file, const char *equation,
+                            size_t min_balled)
 {
-    (void)state;
     enum { N = 64 };
     as_scene s;
-    load("bench/scenes/chmutov_pn_16.surf", &s);
+    load(file, &s);
+    if (equation) {
+        TU_OK(as_scene_set_equation(&s, equation, NULL));
+        TU_OK(as_scene_compile(&s));
+    }
     as_frustum fr;
     TU_OK(as_frustum_fit(&s.camera, &s.clip, N, N, &fr));
     as_plan p;
@@ -259,7 +265,7 @@ static void test_retrace_same_on_pool(void **state)
         hits += w >= 0;
     }
     printf("    %d pixels, %d hits, %zu in balls\n", N * N, hits, b1);
-    assert_true(b1 > 0);
+    assert_true(b1 >= min_balled);
     assert_true(hits > N * N / 10);
     assert_int_equal(b1, bn);
     assert_memory_equal(one, many, 4 * N * N * sizeof *one);
@@ -267,6 +273,14 @@ static void test_retrace_same_on_pool(void **state)
     free(pix);
     as__plan_free(&p);
     as_scene_free(&s);
+}
+
+static void test_retrace_same_on_pool(void **state)
+{
+    (void)state;
+    retrace_on_pool("bench/scenes/chmutov_pn_16.surf", NULL, 0);
+    retrace_on_pool("surfaces/sphere.surf",
+                    "(x^2 + y^2 + z^2 - 1)^2 - 1e-12", 100);
 }
 
 /* ---- the first frame's octree built ahead (plan_ahead.c) ---- */
