@@ -58,17 +58,24 @@ if ! ls /dev/dri/renderD* /dev/nvidia0 >/dev/null 2>&1; then
         bad "the default back end without GL failed: $(tail -n 2 "$tmp/out")"
     grep -q '^backend cpu-fast' "$tmp/out" ||
         bad "the default back end without a GPU is not cpu-fast: $(head -n 1 "$tmp/out")"
-    # up to degree 24 the caster too; above it GL (T_28: 1.19x GL's time
-    # on the caster)
+    # at every degree the caster too: above 24 GL's silhouette samples get
+    # no uncertain test (T_28's antialiased picture through GL was further
+    # from the supersampled reference than no antialiasing at all)
     nogl "$build/algsurf-render" surfaces/chmutov24.surf -s 64x48 --stats \
         -o "$tmp/auto24.png" >"$tmp/out" 2>&1 ||
         bad "degree 24 without GL failed: $(tail -n 2 "$tmp/out")"
     grep -q '^backend cpu-fast' "$tmp/out" ||
         bad "degree 24 without a GPU is not drawn by cpu-fast: $(head -n 1 "$tmp/out")"
     "$build/bench-sweep" surface 28 >"$tmp/t28.surf"
-    nogl "$build/algsurf-render" "$tmp/t28.surf" -s 64x48 \
-        -o "$tmp/auto28.png" >"$tmp/out" 2>&1 &&
-        bad "degree 28 without GL did not ask for GL (the caster's limit is 24)"
+    nogl "$build/algsurf-render" "$tmp/t28.surf" -s 32x24 --stats \
+        -o "$tmp/auto28.png" >"$tmp/out" 2>&1 ||
+        bad "degree 28 without GL failed: $(tail -n 2 "$tmp/out")"
+    grep -q '^backend cpu-fast' "$tmp/out" ||
+        bad "degree 28 without a GPU is not drawn by cpu-fast: $(head -n 1 "$tmp/out")"
+    # past the caster's pixel count, GL
+    nogl "$build/algsurf-render" surfaces/sphere.surf -s 1000x1000 \
+        -o "$tmp/big.png" >"$tmp/out" 2>&1 &&
+        bad "a 1000x1000 frame without GL did not ask for GL (the caster's limit is 800,000 pixels)"
 else
     echo "cli_nogl: this machine shows a GPU: the default back end's choice without one was not checked"
 fi

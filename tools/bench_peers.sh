@@ -8,7 +8,7 @@
 # runs (wall and CPU seconds, GNU time), after one untimed run of each
 # (which fills the shader caches), with and without antialiasing.
 # algsurf-render twice: with its default back end (on a machine without a
-# GPU the CPU ray caster up to degree 24 and 800,000 pixels) and with
+# GPU the CPU ray caster up to 800,000 pixels) and with
 # --backend egl (the GL renderer, llvmpipe there), "algsurf-render GL".
 #
 #   sh tools/bench_peers.sh [BUILD_DIR]    N=5 runs; SLOW=1 also times surf's

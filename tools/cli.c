@@ -569,8 +569,8 @@ int cli_gpu_present(void)
     return found;
 }
 
-/* Up to this degree and pixel count, a single frame's whole process is
- * quicker with the CPU ray caster than with llvmpipe (its GL context
+/* Up to this pixel count, a single frame's whole process is quicker
+ * with the CPU ray caster than with llvmpipe (its GL context
  * costs ~50 ms; per frame the two are about even), and a first picture
  * with empty caches far quicker (no shaders to compile): with
  * antialiasing on 2 cores 0.53-0.84x from degree 2 to 16 at 512^2,
@@ -578,8 +578,7 @@ int cli_gpu_present(void)
  * 512^2 (docs/DESIGN.md, "The CPU ray caster"). */
 #define CASTER_MAX_PIXELS 800000
 
-int cli_caster_fits(const as_scene *s, int w, int h)
+int cli_caster_fits(int w, int h)
 {
-    return as_equation_degree(s->eq) <= CLI_CASTER_MAX_DEGREE &&
-           (double)w * h <= CASTER_MAX_PIXELS;
+    return (double)w * h <= CASTER_MAX_PIXELS;
 }

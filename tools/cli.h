@@ -66,12 +66,12 @@ extern const char *const cli_gl_backends[CLI_NGL_BACKENDS];
  * or an NVIDIA device. Without one, GL here is Mesa's llvmpipe on the
  * same cores. */
 int cli_gpu_present(void);
-/* Whether scene s at w x h is within the degree (at most
- * CLI_CASTER_MAX_DEGREE) and pixel count where, without a GPU, the CPU
- * ray caster draws a frame sooner than llvmpipe (what --backend auto
- * takes it for). */
-#define CLI_CASTER_MAX_DEGREE 24
-int cli_caster_fits(const as_scene *s, int w, int h);
+/* Whether a frame of w x h is within the pixel count where, without a
+ * GPU, --backend auto takes the CPU ray caster (it draws sooner than
+ * llvmpipe there). At any degree: above 24 GL's silhouette samples get
+ * no uncertain test, the caster's do (docs/DESIGN.md, "When it is
+ * chosen"). */
+int cli_caster_fits(int w, int h);
 
 /* WxH, each side plain digits in 1..AS_MAX_IMAGE_SIDE; 1 if it is. */
 int cli_parse_size(const char *s, int *w, int *h);

@@ -47,7 +47,7 @@ static const char usage[] =
     "                          first GL back end that starts: EGL device,\n"
     "                          EGL surfaceless, OSMesa); auto takes\n"
     "                          cpu-fast on a machine without a GPU up to\n"
-    "                          degree 24 and 800,000 pixels, else gl\n"
+    "                          800,000 pixels, else gl\n"
     "      --precision P       auto (default: float, and the pixels float\n"
     "                          cannot be sure of traced again in double),\n"
     "                          float (alone) or double (the same with\n"
@@ -453,14 +453,14 @@ static void warn_precision(const options *o, const as_render_stats *st)
 /* --backend auto (or none given): the CPU ray caster for a scene whose
  * frame it draws sooner than llvmpipe on a machine without a GPU, unless
  * an option asks for what only the GL renderer has (float, the
- * preconditioning, its shaders, GL debugging). By the scene and size
- * alone, so that a sweep's frames and their own runs are drawn alike. */
-static void choose_backend(options *o, const as_scene *s, int w, int h)
+ * preconditioning, its shaders, GL debugging). By the size alone, so
+ * that a sweep's frames and their own runs are drawn alike. */
+static void choose_backend(options *o, int w, int h)
 {
     if (o->backend_named || o->cpu || o->exact || o->caster ||
         o->glsl_dir || o->debug || o->precond ||
         o->sc.precision == AS_PRECISION_FLOAT ||
-        !cli_caster_fits(s, w, h))
+        !cli_caster_fits(w, h))
         return;
     o->caster = !cli_gpu_present();
 }
@@ -787,7 +787,7 @@ int main(int argc, char **argv)
         as_scene_free(&s);
         return rc;
     }
-    choose_backend(&o, &s, img.w, img.h);
+    choose_backend(&o, img.w, img.h);
     img.rgba = malloc((size_t)img.w * img.h * 4);
     img.depth = malloc((size_t)img.w * img.h * sizeof *img.depth);
     if (o.mark_singular || o.singular_map)

@@ -40,7 +40,7 @@ static const char usage[] =
     "                          (the GL renderer on the window's context)\n"
     "                          or cpu-fast (the CPU ray caster, in double,\n"
     "                          shown in the window); auto takes cpu-fast\n"
-    "                          on a machine without a GPU up to degree 24,\n"
+    "                          on a machine without a GPU,\n"
     "                          unless --precision float or G (singular\n"
     "                          points, GL only) asks for GL\n"
     "      --script FILE       run the steps of FILE (docs/FORMAT.md)\n"
@@ -550,9 +550,9 @@ static void adapt_scale(viewer *v, double ms, int w, int h)
 }
 
 /* Whether the next frame is the CPU ray caster's: with --backend
- * cpu-fast, or auto on a machine without a GPU up to degree 24, where the
- * caster draws about as fast as llvmpipe or faster and has no shaders to
- * compile; never for what only GL draws (float, singular points). Not by
+ * cpu-fast, or auto on a machine without a GPU, where the caster draws
+ * about as fast as llvmpipe or faster, has no shaders to compile and
+ * checks its silhouette samples at every degree; never for what only GL draws (float, singular points). Not by
  * the frame's size as algsurf-render picks: a window's moving and still
  * frames stay with one renderer, so a still frame never waits for a
  * compile and looks like the moving ones. */
@@ -561,9 +561,7 @@ static int use_caster(const viewer *v)
     if (v->mark_singular || v->opts.precision == AS_PRECISION_FLOAT ||
         v->o->backend == VIEW_GL)
         return 0;
-    return v->o->backend == VIEW_CPU ||
-           (!v->gpu &&
-            as_equation_degree(v->scene.eq) <= CLI_CASTER_MAX_DEGREE);
+    return v->o->backend == VIEW_CPU || !v->gpu;
 }
 
 /* The caster's frame of fw x fh into cpu_tex, to be shown as the GL
