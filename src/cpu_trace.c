@@ -54,11 +54,10 @@ struct as_cpu_renderer {
     uint32_t *edges;    /* silhouette pixels (x | y << 16)               */
     float *samples;     /* 4 RGBA samples per silhouette pixel           */
     double *aa_tables;  /* per worker the samples' tables (aa_body)      */
-    double *aa_work;    /* per worker a retrace's work space             */
     uint32_t *doubt;    /* the samples in doubt (aa_doubts)              */
     float *depth;       /* the frame's depth where the caller wants none */
     size_t blocks_cap, block_w_cap, unc_cap, list_cap, edges_cap,
-        samples_cap, depth_cap, aa_tables_cap, aa_work_cap, doubt_cap;
+        samples_cap, depth_cap, aa_tables_cap, doubt_cap;
 };
 
 static double now_ms(void)
@@ -90,7 +89,6 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r->edges);
     free(r->samples);
     free(r->aa_tables);
-    free(r->aa_work);
     free(r->doubt);
     free(r->depth);
     free(r);
@@ -1333,9 +1331,6 @@ typedef struct aa_job {
     const uint32_t *edges;
     float *samples;
     double *tables; /* per worker sample_table_reals x 2               */
-    double *work;   /* per worker as__retrace_work_size                */
-    size_t ws;
-    const uint32_t *doubt; /* samples in doubt: 4 x edge + k           */
 } aa_job;
 
 /* The 2x2 samples of silhouette pixels begin..end-1. */
@@ -1351,55 +1346,6 @@ static void aa_body(void *arg, int worker, size_t begin, size_t end)
         int p = (int)(e & 0xffffu), q = (int)(e >> 16);
         for (int k = 0; k < 4; k++)
             trace_sample(j->F, &st, p, q, k, j->samples + 16 * i + 4 * k);
-    }
-}
-
-/* Samples in doubt begin..end-1 traced again from f in double over the
- * live slabs from the first in doubt (retrace.c; no ball fall-back: a
- * sample is a quarter of its pixel's colour, and a ray in balls costs
- * milliseconds), shaded as retrace.c shades a pixel. A sample that double
- * cannot vouch for either takes its pixel's own answer (certain: traced
- * again before this pass where it was in doubt). */
-static void aa_doubt_body(void *arg, int worker, size_t begin, size_t end)
-{
-    const aa_job *j = arg;
-    const frame_in *F = j->F;
-    const as_plan *pl = F->pl;
-    for (size_t i = begin; i < end; i++) {
-        uint32_t e = j->edges[j->doubt[i] >> 2];
-        int k = (int)(j->doubt[i] & 3u), p = (int)(e & 0xffffu),
-            q = (int)(e >> 16);
-        float *out = j->samples + 4 * (size_t)j->doubt[i];
-        int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
-        double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
-        int ns = 0, balled;
-        for (int s = (int)out[0]; s < pl->slabs; s++) {
-            const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + s);
-            if (sl[4] < AS_SLAB_EMPTY_W0)
-                wa[ns] = sl[4], wb[ns++] = sl[5];
-        }
-        double px = p + (k & 1) * 0.5 - 0.25, py = q + (k >> 1) * 0.5 - 0.25;
-        double w = as__retrace_ray(j->eq, F->fr, &F->clip, px, py, ns, wa,
-                                   wb, j->work + (size_t)worker * j->ws,
-                                   NULL, &balled, nrm);
-        if (balled < 0) { /* in doubt still: the pixel's own answer */
-            size_t px_i = (size_t)q * F->fr->width + p;
-            for (int c = 0; c < 3; c++)
-                out[c] = F->rgba[4 * px_i + c] / 255.0f;
-            out[3] = F->depth[px_i] >= 0;
-            continue;
-        }
-        for (int c = 0; c < 3; c++)
-            out[c] = F->style.background[c];
-        out[3] = w >= 0;
-        if (w >= 0) {
-            double n[3], f[3], view[3];
-            as_frustum_ray(F->fr, px, py, n, f);
-            for (int c = 0; c < 3; c++)
-                view[c] = n[c] - f[c];
-            as__unit3(view);
-            as__shade(&F->style, F->fr, nrm, view, out);
-        }
     }
 }
 
@@ -1432,24 +1378,19 @@ static as_status aa_doubts(as_cpu_renderer *r, aa_job *j, size_t ne,
     *count = m;
     if (m == 0)
         return AS_OK;
-    int nt = as__pool_threads(r->pool);
-    j->ws = as__retrace_work_size(j->eq);
-    if (!as__grow((void **)&r->doubt, &r->doubt_cap, m * sizeof *r->doubt) ||
-        !as__grow((void **)&r->aa_work, &r->aa_work_cap,
-                  (size_t)nt * j->ws * sizeof *r->aa_work))
+    if (!as__grow((void **)&r->doubt, &r->doubt_cap, m * sizeof *r->doubt))
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples", m);
     m = 0;
     for (size_t i = 0; i < 4 * ne; i++)
         if (j->samples[4 * i + 3] == SAMPLE_IN_DOUBT)
             r->doubt[m++] = (uint32_t)i;
-    (void)as_colloc_get(j->eq->poly.deg); /* built here, not in the workers */
-    for (int t = 0; t < nt; t++)
-        as__retrace_work_init(j->eq, r->aa_work + (size_t)t * j->ws);
-    j->work = r->aa_work;
-    j->doubt = r->doubt;
-    as__pool_run(r->pool, &(as__pool_loop){.n = m, .chunk = 16,
-                                           .body = aa_doubt_body, .arg = j});
-    return AS_OK;
+    const frame_in *F = j->F;
+    as__sample_list l = {.pixels = j->edges, .npixels = ne,
+                         .ids = r->doubt, .nids = m, .rgba = F->rgba,
+                         .depth = F->depth, .width = F->fr->width,
+                         .samples = j->samples};
+    return as__retrace_samples(F->pl, j->eq, F->fr, &F->clip, &F->style,
+                               r->pool, &l);
 }
 
 /* The listed pixels' samples traced (aa_body, then aa_doubts) and

@@ -811,4 +811,31 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
                              size_t n, const uint32_t *pixels,
                              uint32_t *patches, size_t *balled);
 
+/* Silhouette samples traced from f in double (as__retrace_ray, no ball
+ * fall-back: a sample is a quarter of its pixel, a ray in balls costs
+ * milliseconds). Sample s = 4 i + k is the k-th of the 2x2 at +-1/4 pixel
+ * of listed pixel pixels[i] (x | y << 16); its RGBA goes to samples[4 s],
+ * alpha 1 for a hit and 0 for a miss, shaded as retrace.c shades a pixel.
+ * ids: the samples to trace, with the first slab of their tile to trace
+ * from in samples[4 s] on entry; NULL: all 4 npixels of them, from slab
+ * 0. A sample double cannot vouch for takes its pixel's own answer from
+ * the frame's rgba (RGBA8) and depth (negative: a miss), width wide.
+ * On the pool's threads (NULL: the caller's), the same samples either
+ * way. */
+typedef struct as__sample_list {
+    const uint32_t *pixels;
+    size_t npixels;
+    const uint32_t *ids;
+    size_t nids;
+    const uint8_t *rgba;
+    const float *depth;
+    int width;
+    float *samples;
+} as__sample_list;
+
+as_status as__retrace_samples(const as_plan *pl, const as_equation *eq,
+                              const as_frustum *fr, const as_clip *clip,
+                              const as_style *style, as__pool *pool,
+                              const as__sample_list *l);
+
 #endif /* ALGSURF_INTERNAL_H */

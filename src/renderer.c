@@ -65,6 +65,8 @@ struct as_renderer {
     int pool_threads;       /* the count it was made for (0: not yet)      */
     uint32_t *retrace;      /* uncertain pixels, then their patches        */
     size_t retrace_cap;
+    void *aa_host;          /* silhouette samples traced on the CPU        */
+    size_t aa_host_cap;
     size_t scratch_size[AS_NBIND]; /* sizes of the GPU-only buffers        */
     char debug_msg[1024];
     int debug_failed;
@@ -344,6 +346,7 @@ void as_renderer_destroy(as_renderer *r)
     as__plan_free(&r->plan);
     as__pool_destroy(r->pool);
     free(r->retrace);
+    free(r->aa_host);
     free(r->blocks);
     free(r->points);
     free(r);
@@ -845,8 +848,79 @@ static void sample_columns(as_gl *gl, const program_set *p, size_t cols)
                       GL_TEXTURE_FETCH_BARRIER_BIT);
 }
 
-static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
-                          int aa, size_t cols, GLuint counts[3])
+/* What listing and tracing uncertain pixels again needs besides the
+ * plan. */
+typedef struct retrace_in {
+    const as_equation *eq;
+    const as_clip *clip;
+    const as_style *style;
+    int retrace; /* trace the listed ones again (see retraces)    */
+} retrace_in;
+
+/* From this degree the silhouette samples are traced from f on the CPU,
+ * in double and checked (as the CPU ray caster's samples in doubt are),
+ * not by aa.comp.glsl: a sample's ray there gets no uncertain test, and
+ * from degree 24 its answers were visibly wrong. Against the supersampled
+ * reference (--backend cpu at twice the size without antialiasing,
+ * box-averaged), mean error per channel at 128^2 through the GPU pass:
+ * Chmutov 16 0.18, Chmutov 20 0.17, Chmutov 24 4.4, T_28 12.6, T_32 23.1
+ * (without antialiasing 5.7-7.1), and on the CPU 0.22 at Chmutov 24. The
+ * antialiasing program is then not built at all (docs/DESIGN.md,
+ * "Silhouette antialiasing"). */
+#define AA_CPU_DEGREE 21
+
+static int aa_samples_on_cpu(int deg)
+{
+    return deg >= AA_CPU_DEGREE;
+}
+
+/* The silhouette samples of the np listed pixels traced from f on the
+ * CPU (as__retrace_samples) instead of on the GPU, and uploaded for the
+ * blend: the listed pixels, colour and depth read back, the samples
+ * written. */
+static as_status samples_on_cpu(as_renderer *r, const as_plan *pl,
+                                const retrace_in *in, size_t np)
+{
+    as_gl *gl = &r->gl;
+    int W = r->fr.width, H = r->fr.height;
+    size_t n = (size_t)W * H, list = np * sizeof(uint32_t);
+    size_t rgba = 4 * n, depth = n * sizeof(float);
+    size_t samples = 16 * np * sizeof(float);
+    if (!as__grow(&r->aa_host, &r->aa_host_cap,
+                  list + rgba + depth + samples))
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples",
+                        4 * np);
+    char *at = r->aa_host;
+    as__sample_list l = {.pixels = (uint32_t *)at, .npixels = np,
+                         .rgba = (uint8_t *)(at + list),
+                         .depth = (float *)(at + list + rgba), .width = W,
+                         .samples = (float *)(at + list + rgba + depth)};
+    gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_EDGES]);
+    gl->GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 16, (GLsizeiptr)list,
+                         (void *)l.pixels);
+    gl->PixelStorei(GL_PACK_ALIGNMENT, 1);
+    gl->BindFramebuffer(GL_READ_FRAMEBUFFER, r->fbo);
+    gl->ReadBuffer(GL_COLOR_ATTACHMENT0);
+    gl->ReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, (void *)l.rgba);
+    gl->ReadBuffer(GL_COLOR_ATTACHMENT1);
+    gl->ReadPixels(0, 0, W, H, GL_RED, GL_FLOAT, (void *)l.depth);
+    gl->BindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    as_status st = as__retrace_samples(pl, in->eq, &r->fr, in->clip,
+                                       in->style, r->pool, &l);
+    if (st != AS_OK)
+        return st;
+    scratch(r, AS_BIND_SAMPLES, samples);
+    gl->BindBuffer(GL_SHADER_STORAGE_BUFFER, r->buf[AS_BIND_SAMPLES]);
+    gl->BufferSubData(GL_SHADER_STORAGE_BUFFER, 0, (GLsizeiptr)samples,
+                      l.samples);
+    gl->BindBufferBase(GL_SHADER_STORAGE_BUFFER, AS_BIND_SAMPLES,
+                       r->buf[AS_BIND_SAMPLES]);
+    return AS_OK;
+}
+
+static as_status finish_pixels(as_renderer *r, const program_set *p,
+                               const as_plan *pl, const retrace_in *in,
+                               int aa, GLuint counts[3])
 {
     as_gl *gl = &r->gl;
     static const GLuint zero[4];
@@ -872,9 +946,16 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
     gl->GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, 3 * sizeof(GLuint),
                          counts);
     if (!aa || counts[0] == 0)
-        return;
-    sample_columns(gl, p, cols);
-    trace_samples(r, p, slabs, (size_t)counts[0] * 4);
+        return AS_OK;
+    if (aa_samples_on_cpu(p->deg)) {
+        as_status st = samples_on_cpu(r, pl, in, counts[0]);
+        if (st != AS_OK)
+            return st;
+    } else {
+        sample_columns(gl, p, (size_t)pl->nslots * pl->tw *
+                                  (as__plan_row_len(pl->deg) / 4));
+        trace_samples(r, p, pl->slabs, (size_t)counts[0] * 4);
+    }
     gl->BindImageTexture(AS_UNIT_COLOR_IMAGE, r->tex_color, 0, GL_FALSE, 0, GL_WRITE_ONLY,
                          GL_RGBA8);
     gl->UseProgram(p->blend);
@@ -882,16 +963,8 @@ static void finish_pixels(as_renderer *r, const program_set *p, int slabs,
     gl->MemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT |
                       GL_TEXTURE_FETCH_BARRIER_BIT |
                       GL_FRAMEBUFFER_BARRIER_BIT);
+    return AS_OK;
 }
-
-/* What listing and tracing uncertain pixels again needs besides the
- * plan. */
-typedef struct retrace_in {
-    const as_equation *eq;
-    const as_clip *clip;
-    const as_style *style;
-    int retrace; /* trace the listed ones again (see retraces)    */
-} retrace_in;
 
 /* The pixels the ray pass listed as uncertain, traced again in double
  * on the CPU and drawn over the colour and depth images. */
@@ -1070,11 +1143,11 @@ static as_status run_passes(as_renderer *r, const program_set *p,
         t = now_ms();
     if (fd->nslots > 0) {
         GLuint counts[3] = {0, 0, 0};
-        finish_pixels(r, p, fd->slabs, aa,
-                      (size_t)fd->nslots * fd->tw *
-                          (as__plan_row_len(fd->deg) / 4),
-                      counts);
+        if ((st = finish_pixels(r, p, fd, rin, aa, counts)) != AS_OK)
+            return st;
         stats->aa_pixels = aa ? (int)counts[0] : 0;
+        if (aa && aa_samples_on_cpu(p->deg))
+            stats->aa_retraced = 4 * (int)counts[0];
         stats->nonfinite_pixels = (int)counts[1];
         stats->singular_pixels = p->sing ? (int)counts[2] : 0;
         gl->ActiveTexture(GL_TEXTURE0 + AS_UNIT_SING_TEX); /* for pass 3 */
@@ -1190,7 +1263,8 @@ static void frame_programs(const as_render_opts *o, int deg,
     *need = PROG_BIT(PROG_COEFFS) | PROG_BIT(PROG_RAYCAST) |
             PROG_BIT(PROG_EDGES);
     if (!o->no_antialias)
-        *need |= PROG_BIT(PROG_AA) | PROG_BIT(PROG_BLEND);
+        *need |= PROG_BIT(PROG_BLEND) |
+                 (aa_samples_on_cpu(deg) ? 0 : PROG_BIT(PROG_AA));
     if (coeff_bound)
         *need |= PROG_BIT(PROG_PATCH);
 }

@@ -419,3 +419,91 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
     free(j);
     return AS_OK;
 }
+
+/* ---- silhouette samples (as__retrace_samples) ---- */
+
+typedef struct sample_job {
+    const as_plan *pl;
+    const as_equation *eq;
+    const as_frustum *fr;
+    const as_clip *clip;
+    const as_style *style;
+    const as__sample_list *l;
+    double *work;
+    size_t ws;
+} sample_job;
+
+/* Sample s of the list, traced over its tile's live slabs from s0. */
+static void sample_one(const sample_job *j, size_t s, int s0, double *work)
+{
+    const as__sample_list *l = j->l;
+    const as_plan *pl = j->pl;
+    uint32_t e = l->pixels[s >> 2];
+    int k = (int)(s & 3u), p = (int)(e & 0xffffu), q = (int)(e >> 16);
+    float *out = l->samples + 4 * s;
+    int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
+    double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
+    int ns = 0, balled;
+    for (int k2 = s0; k2 < pl->slabs && first >= 0; k2++) {
+        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k2);
+        if (sl[4] < AS_SLAB_EMPTY_W0)
+            wa[ns] = sl[4], wb[ns++] = sl[5];
+    }
+    double px = p + (k & 1) * 0.5 - 0.25, py = q + (k >> 1) * 0.5 - 0.25;
+    double w = as__retrace_ray(j->eq, j->fr, j->clip, px, py, ns, wa, wb,
+                               work, NULL, &balled, nrm);
+    if (balled < 0) { /* in doubt still: the pixel's own answer */
+        size_t at = (size_t)q * l->width + p;
+        for (int c = 0; c < 3; c++)
+            out[c] = l->rgba[4 * at + c] / 255.0f;
+        out[3] = l->depth[at] >= 0;
+        return;
+    }
+    for (int c = 0; c < 3; c++)
+        out[c] = j->style->background[c];
+    out[3] = w >= 0;
+    if (w >= 0) {
+        double n[3], f[3], view[3];
+        as_frustum_ray(j->fr, px, py, n, f);
+        for (int c = 0; c < 3; c++)
+            view[c] = n[c] - f[c];
+        as__unit3(view);
+        as__shade(j->style, j->fr, nrm, view, out);
+    }
+}
+
+static void samples_body(void *arg, int w, size_t begin, size_t end)
+{
+    const sample_job *j = arg;
+    double *work = j->work + (size_t)w * j->ws;
+    for (size_t i = begin; i < end; i++) {
+        size_t s = j->l->ids ? j->l->ids[i] : i;
+        int s0 = j->l->ids ? (int)j->l->samples[4 * s] : 0;
+        sample_one(j, s, s0, work);
+    }
+}
+
+as_status as__retrace_samples(const as_plan *pl, const as_equation *eq,
+                              const as_frustum *fr, const as_clip *clip,
+                              const as_style *style, as__pool *pool,
+                              const as__sample_list *l)
+{
+    size_t n = l->ids ? l->nids : 4 * l->npixels;
+    if (n == 0)
+        return AS_OK;
+    if (n <= RETRACE_CHUNK)
+        pool = NULL;
+    int nt = as__pool_threads(pool);
+    size_t ws = as__retrace_work_size(eq);
+    double *work = malloc((size_t)nt * ws * sizeof *work);
+    if (!work)
+        return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples", n);
+    (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
+    for (int t = 0; t < nt; t++)
+        as__retrace_work_init(eq, work + t * ws);
+    sample_job j = {pl, eq, fr, clip, style, l, work, ws};
+    as__pool_run(pool, &(as__pool_loop){.n = n, .chunk = RETRACE_CHUNK,
+                                        .body = samples_body, .arg = &j});
+    free(work);
+    return AS_OK;
+}

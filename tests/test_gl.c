@@ -941,40 +941,54 @@ static void test_draft_frame(void **state)
  * more than 24; now 0.4 and none (docs/DESIGN.md). Chmutov 16 has several
  * slabs a tile, so later slabs trace only the samples their predecessor
  * passed on. */
-static void test_aa_samples(void **state)
+static void aa_vs_supersampled(as_renderer *r, const char *file,
+                               as_precision precision, tu_aa_check *c,
+                               as_render_stats *st)
 {
-    (void)state;
-    TU_NEEDS_GL();
-    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
     int w = 128, big = 2 * w;
     as_scene s;
-    tu_load_surface(&s, "chmutov16.surf");
+    tu_load_surface(&s, file);
     uint8_t *aa = malloc((size_t)w * w * 4), *plain = malloc((size_t)w * w * 4);
     uint8_t *sup = malloc((size_t)big * big * 4);
     assert_non_null(aa);
     assert_non_null(plain);
     assert_non_null(sup);
-    as_render_opts o = {.precision = AS_PRECISION_FLOAT};
-    as_render_stats st;
-    TU_OK(as_renderer_draw(r, &s, w, w, &o, &st));
+    as_render_opts o = {.precision = precision};
+    TU_OK(as_renderer_draw(r, &s, w, w, &o, st));
     TU_OK(as_renderer_read(r, aa, NULL));
-    int slabs = st.slabs;
     o.no_antialias = 1;
     render(r, &s, &o, w, w, plain, NULL);
     render(r, &s, &o, big, big, sup, NULL);
-    tu_aa_check c;
-    tu_aa_vs_supersampled(w, aa, plain, sup, GOLDEN_TOL, 2 * GOLDEN_TOL, &c);
-    printf("    %d slabs: %d pixels changed by the pass, %d within %d of the "
-           "supersampled mean; mean error %.2f (without the pass %.2f)\n",
-           slabs, c.changed, c.close, 2 * GOLDEN_TOL, c.err_aa, c.err_plain);
-    assert_true(slabs > 1);
-    assert_true(c.changed > w);
-    assert_true(c.close >= 0.99 * c.changed);
-    assert_true(c.err_aa < 1.0 && c.err_aa < 0.1 * c.err_plain);
+    tu_aa_vs_supersampled(w, aa, plain, sup, GOLDEN_TOL, 2 * GOLDEN_TOL, c);
+    printf("    %s: %d slabs, %d pixels changed by the pass, %d within %d of "
+           "the supersampled mean; mean error %.2f (without the pass "
+           "%.2f)\n", file, st->slabs, c->changed, c->close, 2 * GOLDEN_TOL,
+           c->err_aa, c->err_plain);
+    assert_true(c->changed > w);
+    assert_true(c->close >= 0.99 * c->changed);
+    assert_true(c->err_aa < 1.0 && c->err_aa < 0.1 * c->err_plain);
     free(aa);
     free(plain);
     free(sup);
     as_scene_free(&s);
+}
+
+/* The silhouette pass against an independent supersampling (above), on
+ * the GPU at degree 16 (in float) and, at degree 24, with the samples
+ * traced from f on the CPU (renderer.c, AA_CPU_DEGREE): there the GPU
+ * pass's mean error was 4.4 levels against 6.5 without antialiasing. */
+static void test_aa_samples(void **state)
+{
+    (void)state;
+    TU_NEEDS_GL();
+    as_renderer *r = open_renderer(AS_BACKEND_EGL_SURFACELESS);
+    tu_aa_check c;
+    as_render_stats st;
+    aa_vs_supersampled(r, "chmutov16.surf", AS_PRECISION_FLOAT, &c, &st);
+    assert_true(st.slabs > 1);
+    assert_int_equal(st.aa_retraced, 0);
+    aa_vs_supersampled(r, "chmutov24.surf", AS_PRECISION_AUTO, &c, &st);
+    assert_int_equal(st.aa_retraced, 4 * st.aa_pixels);
     as_renderer_destroy(r);
 }
 

@@ -75,5 +75,6 @@ for caches in empty off; do
         # without a GPU the CPU ray caster, which compiles nothing
         row "chmutov16" "$caches" surfaces/chmutov16.surf 512 --backend auto
         row "T_32" "$caches" "$tmp/t32.surf" 128 --precision float
+        row "T_32" "$caches" "$tmp/t32.surf" 128 --backend auto
     fi
 done

@@ -77,6 +77,8 @@ row "cold first frame of Chmutov 16 512² (default back end)" 1.5 \
 row "cold first frame of T_32 128² in float (EGL)" 5 \
     "$(cold T_32 "--precision float")" s \
     "LLVM's code generation (rolled kernels) and a degree-32 frame's own CPU plan"
+row "cold first frame of T_32 128² (default back end)" 5 \
+    "$(cold T_32 "--backend auto")" s "-"
 
 [ -r "$dir/peers.csv" ] || exit 0
 # make bench-peers: ours (the default back end) against surf and jsurf
