@@ -56,6 +56,8 @@ struct as_cpu_renderer {
     double *aa_tables;  /* per worker the samples' tables (aa_body)      */
     uint32_t *doubt;    /* the samples in doubt (aa_doubts)              */
     float *depth;       /* the frame's depth where the caller wants none */
+    struct col_ray *cols; /* the rays' parts per pixel column (col_rays) */
+    size_t cols_cap;
     size_t blocks_cap, block_w_cap, unc_cap, list_cap, edges_cap,
         samples_cap, depth_cap, aa_tables_cap, doubt_cap;
 };
@@ -91,6 +93,7 @@ void as_cpu_renderer_destroy(as_cpu_renderer *r)
     free(r->aa_tables);
     free(r->doubt);
     free(r->depth);
+    free(r->cols);
     free(r);
 }
 
@@ -484,7 +487,48 @@ typedef struct frame_in {
     int bx;
     double round_err;
     double light[AS_MAX_LIGHTS][3]; /* the style's lights in world space */
+    const struct col_ray *cols;     /* col_rays                          */
 } frame_in;
+
+/* What as_frustum_ray's bilinear interpolation of the corners takes from
+ * u alone, per pixel column p at u = (p + o) / (width - 1), o one of
+ * COL_OFFSETS (the pixel's and its samples' columns): (1 - u) c0 + u c1
+ * and (1 - u) c2 + u c3 for the near (n) and far (f) corners, so that a
+ * ray at v costs (1 - v) a + v b: the same operations in the same order
+ * as as_frustum_ray, so the same bits (it was 6% of the Barth sextic's
+ * frame). */
+typedef struct col_ray {
+    double n[2][3], f[2][3];
+} col_ray;
+
+static const double COL_OFFSETS[3] = {0, -0.25, 0.25};
+
+static void col_rays(const as_frustum *fr, col_ray *out)
+{
+    for (int p = 0; p < fr->width; p++)
+        for (int k = 0; k < 3; k++) {
+            double u = (p + COL_OFFSETS[k]) / AS_MAX(fr->width - 1, 1);
+            col_ray *c = out + 3 * (size_t)p + k;
+            for (int i = 0; i < 3; i++) {
+                c->n[0][i] = (1 - u) * fr->near[0][i] + u * fr->near[1][i];
+                c->n[1][i] = (1 - u) * fr->near[2][i] + u * fr->near[3][i];
+                c->f[0][i] = (1 - u) * fr->far[0][i] + u * fr->far[1][i];
+                c->f[1][i] = (1 - u) * fr->far[2][i] + u * fr->far[3][i];
+            }
+        }
+}
+
+/* as_frustum_ray at (p + COL_OFFSETS[k], py). */
+static void col_ray_at(const frame_in *F, int p, int k, double py,
+                       double n[3], double f[3])
+{
+    const col_ray *c = F->cols + 3 * (size_t)p + k;
+    double v = py / AS_MAX(F->fr->height - 1, 1);
+    for (int i = 0; i < 3; i++) {
+        n[i] = (1 - v) * c->n[0][i] + v * c->n[1][i];
+        f[i] = (1 - v) * c->f[0][i] + v * c->f[1][i];
+    }
+}
 
 /* ---- the root search ---- */
 
@@ -735,9 +779,22 @@ static as_root_result find_root(const frame_in *F, const double *cr,
  * trace.glsl's tile_root_near; what the root search proved (cover). */
 typedef struct search {
     double cr[NMAX], cl[NMAX], crmax, near;
-    int lost;
+    int lost, changes; /* changes: c's polygon changes sign (certain_miss) */
     lean_cover cover;
 } search;
+
+/* Whether c's polygon changes sign, into S->changes, and where it does
+ * not its smallest |c_k| into S->near: a certain miss in the slab where
+ * that is not below the bound e. Asked once a ray and slab, for
+ * slab_root and ray_uncertain too. */
+static int certain_miss(int n, const double *c, double e, search *S)
+{
+    S->changes = sign_change(n, c);
+    if (S->changes)
+        return 0;
+    S->near = min_abs(n, c);
+    return !(S->near < e);
+}
 
 /* The rounding of the pieces lean_root subdivides, relative to their
  * polynomial's largest coefficient: LEAN_STEPS subdivisions, near_root's
@@ -756,7 +813,7 @@ static int ray_uncertain(int d, const double *c, const search *S, double ta,
         return 1;
     if (S->near < e && part_in_doubt(d, c, ta, tb, t, wspan, e))
         return 1;
-    if (!sign_change(d + 1, c))
+    if (!S->changes)
         return 0;
     double hi = 1, wper = (tb - ta) * wspan;
     if (t >= 0) {
@@ -936,18 +993,16 @@ static void put_rgba(uint8_t *px, const float rgba[4])
 }
 
 /* The first root of c on [ta, tb] (slab t), or -1, and the search's
- * record S for ray_uncertain; hint: the root of the ray beside it in the
- * same slab (slab t), or -1. */
+ * record S for ray_uncertain (certain_miss made its start); hint: the
+ * root of the ray beside it in the same slab (slab t), or -1. */
 static double slab_root(const frame_in *F, const double *c, double ta,
                         double tb, double hint, search *S)
 {
     int d = F->d;
     double t;
     S->lost = 0;
-    if (!sign_change(d + 1, c)) {
-        S->near = min_abs(d + 1, c);
-        return -1;
-    }
+    if (!S->changes)
+        return -1; /* S->near is certain_miss's */
     restrict_to(d, c, ta, tb, S->cr);
     S->crmax = 0;
     for (int k = 0; k <= d; k++)
@@ -1059,7 +1114,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h, float up)
     int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
     int unc = 0, hit = -1;
     double n[3], f[3], a, b, thit = 0;
-    as_frustum_ray(F->fr, p, q, n, f);
+    col_ray_at(F, p, 0, q, n, f);
     if (first >= 0 && ray_interval(F, p, q, n, f, &a, &b)) {
         for (int k = 0; k < pl->slabs; k++) {
             const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
@@ -1071,7 +1126,7 @@ static void trace_pixel(const frame_in *F, int p, int q, hint *h, float up)
             int col = p - (int)sl[6];
             ray_poly(F, first + k, col, row_basis(F, h, k, first + k, sl, q),
                      &r);
-            if (!sign_change(F->n, r.c) && !(min_abs(F->n, r.c) < e))
+            if (certain_miss(F->n, r.c, e, &S))
                 continue; /* a certain miss in this slab */
             double t = slab_root(F, r.c, ta, tb,
                                  start_hint(h, first + k, sl, up), &S);
@@ -1278,7 +1333,7 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
     for (int i = 0; i < 3; i++)
         out[i] = F->style.background[i];
     out[3] = 0;
-    as_frustum_ray(F->fr, px, py, n, f);
+    col_ray_at(F, p, k & 1 ? 2 : 1, py, n, f); /* at px */
     if (!ray_interval(F, p, q, n, f, &a, &b))
         return;
     const float *sl0 = pl->slots + AS_PLAN_SLOT_FLOATS * first;
@@ -1300,7 +1355,7 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
         double hint = (w - sl[4]) / (sl[5] - sl[4]), th;
         hint = w >= 0 && hint >= 0 && hint <= 1 ? hint : -1;
         if (checked) {
-            if (!sign_change(F->n, rr.c) && !(min_abs(F->n, rr.c) < e))
+            if (certain_miss(F->n, rr.c, e, &S))
                 continue; /* a certain miss in this slab */
             th = slab_root(F, rr.c, ta, tb, hint, &S);
             if (ray_uncertain(F->d, rr.c, &S, ta, tb, th, sl[5] - sl[4],
@@ -1356,15 +1411,25 @@ static void edge_rows(void *arg, int worker, size_t begin, size_t end)
 {
     const frame_in *F = arg;
     const as_plan *pl = F->pl;
-    int W = F->fr->width;
+    int W = F->fr->width, H = F->fr->height;
     (void)worker;
-    for (size_t q = begin; q < end; q++)
-        for (int p = 0; p < W; p++)
-            F->unc[q * W + p] =
-                (unsigned char)((F->unc[q * W + p] ? UNC_WAS : 0) |
-                                (pl->tile_slot[(q / pl->th) * pl->tx +
-                                               p / pl->tw] >= 0 &&
-                                 is_edge(F, p, (int)q)));
+    for (size_t q = begin; q < end; q++) {
+        const float *row = F->depth + q * W;
+        const float *up = F->depth + (q > 0 ? q - 1 : q) * W;
+        const float *down = F->depth + (q + 1 < (size_t)H ? q + 1 : q) * W;
+        for (int p = 0; p < W; p++) {
+            unsigned char *u = F->unc + q * W + p;
+            int l = p > 0 ? p - 1 : p, r = p + 1 < W ? p + 1 : p;
+            /* a miss among misses jumps nowhere (is_edge's test): most
+             * pixels, without the tile lookup and the clamps */
+            int edge = !(row[p] < 0 && row[l] < 0 && row[r] < 0 &&
+                         up[p] < 0 && down[p] < 0) &&
+                       pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw] >=
+                           0 &&
+                       is_edge(F, p, (int)q);
+            *u = (unsigned char)((*u ? UNC_WAS : 0) | edge);
+        }
+    }
 }
 
 /* The samples in doubt listed (4 x edge + k) into r->doubt and traced
@@ -1525,15 +1590,18 @@ static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
     if (!as__grow((void **)&r->blocks, &r->blocks_cap, (size_t)bx * by) ||
         !as__grow((void **)&r->block_w, &r->block_w_cap,
                   (size_t)bx * by * 2 * sizeof *r->block_w) ||
-        !as__grow((void **)&r->unc, &r->unc_cap, (size_t)W * H))
+        !as__grow((void **)&r->unc, &r->unc_cap, (size_t)W * H) ||
+        !as__grow((void **)&r->cols, &r->cols_cap,
+                  3 * (size_t)W * sizeof *r->cols))
         return as__fail(AS_ERR_NOMEM, "out of memory for a %dx%d frame", W,
                         H);
+    col_rays(fr, r->cols);
     as__plan_blocks(pl, pl->oct_built && pl->oct.valid ? &pl->oct : NULL,
                     BLOCK, bx, by, r->blocks, r->block_w);
     frame_in F = {.pl = pl, .fr = fr, .d = pl->deg, .n = pl->deg + 1,
                   .rl = as__plan_row_len(pl->deg), .rgba = rgba,
                   .depth = depth, .unc = r->unc, .blocks = r->blocks,
-                  .block_w = r->block_w, .bx = bx};
+                  .block_w = r->block_w, .bx = bx, .cols = r->cols};
     binom_init();
     as_clip_resolve(&scene->clip, &F.clip);
     as_style_resolve(&scene->style, &F.style);

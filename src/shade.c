@@ -46,16 +46,23 @@ void as__light_world(const as_frustum *fr, const float dir[3],
     as__unit3(out);
 }
 
-/* x^e for x in [0, 1], the highlight's power: by squaring where e is a
- * whole number (the default shininess 40 takes 7 multiplications; pow
- * was 5% of the Barth sextic's frame on the CPU ray caster), pow
- * elsewhere. Within a few units in the last place of pow, far below a
- * colour level (the 51 gallery surfaces drew the same bytes). */
-static double spec_pow(double x, double e)
+/* e where it is a whole number the highlight's power takes by
+ * squaring (spec_pow), else 0. */
+static unsigned whole_power(double e)
 {
-    if (!(e >= 1 && e <= 1024 && e == floor(e)))
+    return e >= 1 && e <= 1024 && e == floor(e) ? (unsigned)e : 0;
+}
+
+/* x^e for x in [0, 1], the highlight's power: by squaring where e is a
+ * whole number n = whole_power(e) (the default shininess 40 takes 7
+ * multiplications; pow was 5% of the Barth sextic's frame on the CPU ray
+ * caster), pow elsewhere. Within a few units in the last place of pow,
+ * far below a colour level (the 51 gallery surfaces drew the same
+ * bytes). */
+static double spec_pow(double x, double e, unsigned n)
+{
+    if (!n)
         return pow(x, e);
-    unsigned n = (unsigned)e;
     double r = 1;
     for (;;) {
         if (n & 1)
@@ -78,6 +85,7 @@ void as__shade_lit(const as_style *st, const double (*L)[3],
     const float *base = front ? st->front : st->back;
     double diff[3] = {st->ambient, st->ambient, st->ambient};
     double spec[3] = {0, 0, 0};
+    unsigned whole = whole_power(st->shininess);
     for (int l = 0; l < st->nlights; l++) {
         const as_light *li = &st->light[l];
         double H[3];
@@ -86,7 +94,8 @@ void as__shade_lit(const as_style *st, const double (*L)[3],
         as__unit3(H);
         double nl = as__fmax(0, as__dot(n, L[l]));
         double nh =
-            nl > 0 ? spec_pow(as__fmax(0, as__dot(n, H)), st->shininess) : 0;
+            nl > 0 ? spec_pow(as__fmax(0, as__dot(n, H)), st->shininess, whole)
+                   : 0;
         for (int i = 0; i < 3; i++) {
             diff[i] += nl * li->color[i];
             spec[i] += nh * li->color[i];
