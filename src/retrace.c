@@ -304,19 +304,21 @@ double as__retrace_ray(const as_equation *eq, const as_frustum *fr,
 _Static_assert(AS_MAX_IMAGE_SIDE <= 1 << 14, "pixel coordinates in 14 bits");
 _Static_assert(AS_PLAN_MAX_SLABS <= 16, "a tile's slab index in 4 bits");
 
-/* Pixel (p, q)'s patch: its tile's live slabs as the intervals, from
- * the first one the ray pass was in doubt in (the slabs in front of it
- * are certain misses: glsl/raycast.frag.glsl, uncertain_entry). */
-static int retrace_one(const as_plan *pl, const as_equation *eq,
-                       const as_frustum *fr, const as_clip *clip,
-                       const as_style *style, uint32_t pix, double *work,
-                       as__ball_ray **ball, uint32_t out[4])
+/* What a pixel's or a sample's re-trace needs of its frame. */
+typedef struct frame_ctx {
+    const as_plan *pl;
+    const as_equation *eq;
+    const as_frustum *fr;
+    const as_clip *clip;
+    const as_style *style;
+} frame_ctx;
+
+/* The w intervals of pixel (p, q)'s tile's live slabs from slab k0 on
+ * into wa, wb; their count (0 in an inactive tile). */
+static int live_slabs(const as_plan *pl, int p, int q, int k0, double *wa,
+                      double *wb)
 {
-    int p = (int)(pix & 0x3fffu), q = (int)(pix >> 16 & 0x3fffu);
-    int k0 = (int)(pix >> 14 & 3u) | (int)(pix >> 30) << 2;
-    int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
-    double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
-    int ns = 0;
+    int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw], ns = 0;
     for (int k = k0; k < pl->slabs && first >= 0; k++) {
         const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
         if (sl[4] < AS_SLAB_EMPTY_W0) {
@@ -324,18 +326,37 @@ static int retrace_one(const as_plan *pl, const as_equation *eq,
             wb[ns++] = sl[5];
         }
     }
-    int balled;
-    double w = as__retrace_ray(eq, fr, clip, p, q, ns, wa, wb, work, ball,
-                               &balled, nrm);
-    float rgb[4] = {style->background[0], style->background[1],
-                    style->background[2], style->background[3]};
+    return ns;
+}
+
+/* A hit's colour at (px, py) with normal nrm into rgb. */
+static void shade_at(const frame_ctx *c, double px, double py,
+                     const double nrm[3], float rgb[3])
+{
+    double n[3], f[3], view[3];
+    as_frustum_ray(c->fr, px, py, n, f);
+    for (int i = 0; i < 3; i++)
+        view[i] = n[i] - f[i];
+    as__normalize(view);
+    as__shade(c->style, c->fr, nrm, view, rgb);
+}
+
+/* Pixel (p, q)'s patch: its tile's live slabs as the intervals, from
+ * the first one the ray pass was in doubt in (the slabs in front of it
+ * are certain misses: glsl/raycast.frag.glsl, uncertain_entry). */
+static int retrace_one(const frame_ctx *c, uint32_t pix, double *work,
+                       as__ball_ray **ball, uint32_t out[4])
+{
+    int p = (int)(pix & 0x3fffu), q = (int)(pix >> 16 & 0x3fffu);
+    int k0 = (int)(pix >> 14 & 3u) | (int)(pix >> 30) << 2;
+    double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
+    int ns = live_slabs(c->pl, p, q, k0, wa, wb), balled;
+    double w = as__retrace_ray(c->eq, c->fr, c->clip, p, q, ns, wa, wb, work,
+                               ball, &balled, nrm);
+    float rgb[4] = {c->style->background[0], c->style->background[1],
+                    c->style->background[2], c->style->background[3]};
     if (w >= 0) {
-        double nn[3], ff[3], view[3];
-        as_frustum_ray(fr, p, q, nn, ff);
-        for (int i = 0; i < 3; i++)
-            view[i] = nn[i] - ff[i];
-        as__normalize(view);
-        as__shade(style, fr, nrm, view, rgb);
+        shade_at(c, p, q, nrm, rgb);
         rgb[3] = 1;
     }
     float depth = (float)w;
@@ -348,17 +369,27 @@ static int retrace_one(const as_plan *pl, const as_equation *eq,
     return balled > 0;
 }
 
+/* nt work spaces for as__retrace_ray, made ready (*ws doubles each);
+ * NULL when out of memory. */
+static double *work_spaces(const as_equation *eq, int nt, size_t *ws)
+{
+    *ws = as__retrace_work_size(eq);
+    double *work = malloc((size_t)nt * *ws * sizeof *work);
+    if (!work)
+        return NULL;
+    (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
+    for (int t = 0; t < nt; t++)
+        as__retrace_work_init(eq, work + t * *ws);
+    return work;
+}
+
 /* The list on the pool: chunks of pixels to any worker, each patch
  * written at its pixel's place, so the result is the same for any thread
  * count. Per worker: its work space, its ball fall-back (made on first use,
  * destroyed on the same thread: FLINT's caches are per thread) and its
  * count of balled pixels. */
 typedef struct retrace_job {
-    const as_plan *pl;
-    const as_equation *eq;
-    const as_frustum *fr;
-    const as_clip *clip;
-    const as_style *style;
+    frame_ctx c;
     const uint32_t *pixels;
     uint32_t *patches;
     double *work;
@@ -372,8 +403,8 @@ static void retrace_body(void *arg, int w, size_t begin, size_t end)
     retrace_job *j = arg;
     for (size_t i = begin; i < end; i++)
         j->balled[w] += (size_t)retrace_one(
-            j->pl, j->eq, j->fr, j->clip, j->style, j->pixels[i],
-            j->work + (size_t)w * j->ws, &j->ball[w], j->patches + 4 * i);
+            &j->c, j->pixels[i], j->work + (size_t)w * j->ws, &j->ball[w],
+            j->patches + 4 * i);
 }
 
 static void retrace_finish(void *arg, int w)
@@ -396,18 +427,14 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
     if (n <= RETRACE_CHUNK)
         pool = NULL;
     int nt = as__pool_threads(pool);
+    size_t ws;
     retrace_job *j = calloc(1, sizeof *j);
-    size_t ws = as__retrace_work_size(eq);
-    double *work = malloc((size_t)nt * ws * sizeof *work);
-    if (!j || !work) {
+    double *work = j ? work_spaces(eq, nt, &ws) : NULL;
+    if (!work) {
         free(j);
-        free(work);
         return as__fail(AS_ERR_NOMEM, "out of memory");
     }
-    (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
-    for (int t = 0; t < nt; t++)
-        as__retrace_work_init(eq, work + t * ws);
-    *j = (retrace_job){pl, eq, fr, clip, style, pixels, patches, work, ws,
+    *j = (retrace_job){{pl, eq, fr, clip, style}, pixels, patches, work, ws,
                        {0}, {0}};
     as__pool_run(pool, &(as__pool_loop){.n = n, .chunk = RETRACE_CHUNK,
                                         .body = retrace_body,
@@ -423,11 +450,7 @@ as_status as__retrace_pixels(const as_plan *pl, const as_equation *eq,
 /* ---- silhouette samples (as__retrace_samples) ---- */
 
 typedef struct sample_job {
-    const as_plan *pl;
-    const as_equation *eq;
-    const as_frustum *fr;
-    const as_clip *clip;
-    const as_style *style;
+    frame_ctx c;
     const as__sample_list *l;
     double *work;
     size_t ws;
@@ -437,21 +460,14 @@ typedef struct sample_job {
 static void sample_one(const sample_job *j, size_t s, int s0, double *work)
 {
     const as__sample_list *l = j->l;
-    const as_plan *pl = j->pl;
     uint32_t e = l->pixels[s >> 2];
     int k = (int)(s & 3u), p = (int)(e & 0xffffu), q = (int)(e >> 16);
     float *out = l->samples + 4 * s;
-    int first = pl->tile_slot[(q / pl->th) * pl->tx + p / pl->tw];
     double wa[AS_PLAN_MAX_SLABS], wb[AS_PLAN_MAX_SLABS], nrm[3];
-    int ns = 0, balled;
-    for (int k2 = s0; k2 < pl->slabs && first >= 0; k2++) {
-        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k2);
-        if (sl[4] < AS_SLAB_EMPTY_W0)
-            wa[ns] = sl[4], wb[ns++] = sl[5];
-    }
+    int ns = live_slabs(j->c.pl, p, q, s0, wa, wb), balled;
     double px = p + (k & 1) * 0.5 - 0.25, py = q + (k >> 1) * 0.5 - 0.25;
-    double w = as__retrace_ray(j->eq, j->fr, j->clip, px, py, ns, wa, wb,
-                               work, NULL, &balled, nrm);
+    double w = as__retrace_ray(j->c.eq, j->c.fr, j->c.clip, px, py, ns, wa,
+                               wb, work, NULL, &balled, nrm);
     if (balled < 0) { /* in doubt still: the pixel's own answer */
         size_t at = (size_t)q * l->width + p;
         for (int c = 0; c < 3; c++)
@@ -460,16 +476,10 @@ static void sample_one(const sample_job *j, size_t s, int s0, double *work)
         return;
     }
     for (int c = 0; c < 3; c++)
-        out[c] = j->style->background[c];
+        out[c] = j->c.style->background[c];
     out[3] = w >= 0;
-    if (w >= 0) {
-        double n[3], f[3], view[3];
-        as_frustum_ray(j->fr, px, py, n, f);
-        for (int c = 0; c < 3; c++)
-            view[c] = n[c] - f[c];
-        as__unit3(view);
-        as__shade(j->style, j->fr, nrm, view, out);
-    }
+    if (w >= 0)
+        shade_at(&j->c, px, py, nrm, out);
 }
 
 static void samples_body(void *arg, int w, size_t begin, size_t end)
@@ -488,20 +498,15 @@ as_status as__retrace_samples(const as_plan *pl, const as_equation *eq,
                               const as_style *style, as__pool *pool,
                               const as__sample_list *l)
 {
-    size_t n = l->ids ? l->nids : 4 * l->npixels;
+    size_t n = l->ids ? l->nids : 4 * l->npixels, ws;
     if (n == 0)
         return AS_OK;
     if (n <= RETRACE_CHUNK)
         pool = NULL;
-    int nt = as__pool_threads(pool);
-    size_t ws = as__retrace_work_size(eq);
-    double *work = malloc((size_t)nt * ws * sizeof *work);
+    double *work = work_spaces(eq, as__pool_threads(pool), &ws);
     if (!work)
         return as__fail(AS_ERR_NOMEM, "out of memory for %zu samples", n);
-    (void)as_colloc_get(eq->poly.deg); /* built here, not in the workers */
-    for (int t = 0; t < nt; t++)
-        as__retrace_work_init(eq, work + t * ws);
-    sample_job j = {pl, eq, fr, clip, style, l, work, ws};
+    sample_job j = {{pl, eq, fr, clip, style}, l, work, ws};
     as__pool_run(pool, &(as__pool_loop){.n = n, .chunk = RETRACE_CHUNK,
                                         .body = samples_body, .arg = &j});
     free(work);
