@@ -47,6 +47,19 @@ if [ -f "$tmp/cpu.png" ] && [ -f "$tmp/cpu-fast.png" ]; then
     [ "${n:-99999}" -le 19 ] ||
         bad "--backend cpu-fast differs from --backend cpu on ${n:-?} pixels"
 fi
+# its silhouettes against the reference renderer at twice the size
+# without antialiasing (imgcmp supersampled): T_28, where GL's samples
+# were worse than none (mean error per channel 12.6 at 128^2)
+"$build/bench-sweep" surface 28 >"$tmp/t28.surf"
+nogl "$build/algsurf-render" "$tmp/t28.surf" -s 64x64 --backend cpu-fast \
+    -o "$tmp/aa28.png" >"$tmp/out" 2>&1 &&
+    nogl "$build/algsurf-render" "$tmp/t28.surf" -s 128x128 --backend cpu \
+        --no-aa -o "$tmp/ref28.png" >"$tmp/out" 2>&1 ||
+    bad "T_28 without GL failed: $(tail -n 2 "$tmp/out")"
+m=$("$build/tests/imgcmp" supersampled "$tmp/ref28.png" "$tmp/aa28.png" |
+    sed -n 's/^mean error per channel \([0-9.]*\),.*/\1/p')
+awk -v m="${m:-99}" 'BEGIN { exit !(m < 1) }' ||
+    bad "T_28's silhouettes are ${m:-?} levels a channel off the supersampled reference (at most 1)"
 nogl "$build/algsurf-render" surfaces/barth6.surf -s 64x64 --backend cpu-fast \
     --singularities mark -o "$tmp/sing.png" >"$tmp/out" 2>&1 ||
     bad "--backend cpu-fast --singularities mark failed: $(tail -n 2 "$tmp/out")"
@@ -66,7 +79,6 @@ if ! ls /dev/dri/renderD* /dev/nvidia0 >/dev/null 2>&1; then
         bad "degree 24 without GL failed: $(tail -n 2 "$tmp/out")"
     grep -q '^backend cpu-fast' "$tmp/out" ||
         bad "degree 24 without a GPU is not drawn by cpu-fast: $(head -n 1 "$tmp/out")"
-    "$build/bench-sweep" surface 28 >"$tmp/t28.surf"
     nogl "$build/algsurf-render" "$tmp/t28.surf" -s 32x24 --stats \
         -o "$tmp/auto28.png" >"$tmp/out" 2>&1 ||
         bad "degree 28 without GL failed: $(tail -n 2 "$tmp/out")"

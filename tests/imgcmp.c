@@ -6,9 +6,15 @@
  *   imgcmp golden A.png B.png DIFF.png  the golden-image check of test_gl:
  *       exit 1 (and DIFF.png, red where they differ) if more than 0.3 %
  *       of the pixels differ
+ *   imgcmp supersampled REF.png A.png   A against REF (twice A's size)
+ *       averaged over 2x2 blocks: the mean absolute error per channel
+ *       and the channels off by more than 2 TOL (how the antialiasing
+ *       is measured against the reference renderer without it, whose
+ *       pixels (2p + i, 2q + j) are the samples' rays; docs/DESIGN.md)
  * Counts go to stdout; exit 2 on bad arguments or unreadable images. */
 #include "algsurf.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -98,6 +104,30 @@ static int golden(const img *a, const img *b, const char *diff_path)
     return 1;
 }
 
+static int supersampled(const img *ref, const img *a)
+{
+    if (ref->w != 2 * a->w || ref->h != 2 * a->h) {
+        fprintf(stderr, "imgcmp: %dx%d is not twice %dx%d\n", ref->w,
+                ref->h, a->w, a->h);
+        return 2;
+    }
+    double sum = 0;
+    long off = 0;
+    for (int y = 0; y < a->h; y++)
+        for (int x = 0; x < a->w; x++)
+            for (int c = 0; c < 3; c++) {
+                double m = 0;
+                for (int k = 0; k < 4; k++)
+                    m += at(ref, 2 * x + (k & 1), 2 * y + (k >> 1))[c];
+                double e = fabs(at(a, x, y)[c] - 0.25 * m);
+                sum += e;
+                off += e > 2 * TOL;
+            }
+    printf("mean error per channel %.3f, %ld channels off by more than %d\n",
+           sum / (3.0 * a->w * a->h), off, 2 * TOL);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     img a = {0}, b = {0};
@@ -122,8 +152,11 @@ int main(int argc, char **argv)
     } else if (!strcmp(cmd, "golden") && argc == 5 && load(argv[2], &a) &&
                load(argv[3], &b) && same_size(&a, &b)) {
         rc = golden(&a, &b, argv[4]);
+    } else if (!strcmp(cmd, "supersampled") && argc == 4 &&
+               load(argv[2], &a) && load(argv[3], &b)) {
+        rc = supersampled(&a, &b);
     } else if (!a.p) {
-        fprintf(stderr, "usage: imgcmp diff|near|golden ... (see "
+        fprintf(stderr, "usage: imgcmp diff|near|golden|supersampled ... (see "
                 "tests/imgcmp.c)\n");
     }
     free(a.p);
