@@ -1353,9 +1353,10 @@ static as_status draw_frame(as_renderer *r, const as_scene *scene,
     as_gl_frame frame;
     fill_frame(&r->fr, &clip, &style, pl, &frame);
     const GLenum ssbo = GL_SHADER_STORAGE_BUFFER;
-    /* H and HU: the pixels' columns, then with antialiasing the samples'
-     * (twice as many: glsl/common.glsl, sample_column_base) */
-    size_t hsize = pl->h_bytes, hall = hsize * (o->no_antialias ? 1 : 3);
+    /* H and HU: the pixels' columns, then with antialiasing on the GPU
+     * the samples' (twice as many: glsl/common.glsl, sample_column_base) */
+    int sample_cols = !o->no_antialias && !aa_samples_on_cpu(pl->deg);
+    size_t hsize = pl->h_bytes, hall = hsize * (sample_cols ? 3 : 1);
     upload(&r->gl, GL_UNIFORM_BUFFER, r->buf[AS_BIND_FRAME], &frame,
            sizeof frame);
     upload(&r->gl, ssbo, r->buf[AS_BIND_SLOTS], pl->slots,
