@@ -915,67 +915,116 @@ static void ray_dv(const frame_in *F, int slot, int col, const double *dbv,
     contract(F->n, F->rl, dbv, column(F, F->h, slot, col), r->cv);
 }
 
-/* The unit normal at slab t of the ray through (px, py) from dg = (dg/du,
- * dg/dv, dg/dt): grad f = J^-T dg, J the slab map's Jacobian
- * (trace.glsl's tile_jacobian and surface_normal); a zero gradient faces
- * the viewer. */
-static void surface_normal(const frame_in *F, const float *sl, double px,
-                           double py, double t, const double n[3],
-                           const double f[3], const double dg[3],
-                           double out[3])
+/* A hit waiting for its colour (shade_hits): its slab, pixel position
+ * (px, py), slab t, ray (n -> f) and ray polynomial with its partial
+ * derivatives (r: c, cu, cv); out, its colour, and ok: 0 where its
+ * normal is not finite. */
+typedef struct shade_lane {
+    const float *sl;
+    double px, py, t, n[3], f[3];
+    ray r;
+    float rgb[3];
+    int ok;
+} shade_lane;
+
+static void v4_cross(const as__v4d a[3], const as__v4d b[3], as__v4d out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Hit k's dg = (dg/du, dg/dv, dg/dt) at its t into lane k of dg. */
+static void lane_gradient(const frame_in *F, const shade_lane *h, int k,
+                          as__v4d dg[3])
+{
+    double bt[NMAX], dbt[NMAX], g[3] = {0, 0, 0};
+    basis_d(F->d, h->t, bt, dbt);
+    for (int i = 0; i < F->n; i++) {
+        g[0] += h->r.cu[i] * bt[i];
+        g[1] += h->r.cv[i] * bt[i];
+        g[2] += h->r.c[i] * dbt[i];
+    }
+    for (int i = 0; i < 3; i++)
+        dg[i][k] = g[i];
+}
+
+/* The slab map's Jacobian J (rows d/du, d/dv, d/dt of the world point)
+ * at the hits' uv = (u, v), w and slab scales sc = (su, sv, span)
+ * (trace.glsl's tile_jacobian), lane by lane. */
+static inline void lanes_jacobian(const as_frustum *fr, const as__v4d uv[2],
+                                  const as__v4d *w, const as__v4d sc[3],
+                                  const as__v4d n[3], const as__v4d f[3],
+                                  as__v4d J[3][3])
+{
+    as__v4d u = uv[0], v = uv[1];
+    for (int i = 0; i < 3; i++) {
+        as__v4d dn_du = (1.0 - v) * (fr->near[1][i] - fr->near[0][i]) +
+                        v * (fr->near[3][i] - fr->near[2][i]);
+        as__v4d df_du = (1.0 - v) * (fr->far[1][i] - fr->far[0][i]) +
+                        v * (fr->far[3][i] - fr->far[2][i]);
+        as__v4d dn_dv = (1.0 - u) * (fr->near[2][i] - fr->near[0][i]) +
+                        u * (fr->near[3][i] - fr->near[1][i]);
+        as__v4d df_dv = (1.0 - u) * (fr->far[2][i] - fr->far[0][i]) +
+                        u * (fr->far[3][i] - fr->far[1][i]);
+        J[0][i] = sc[0] * (dn_du + *w * (df_du - dn_du));
+        J[1][i] = sc[1] * (dn_dv + *w * (df_dv - dn_dv));
+        J[2][i] = sc[2] * (f[i] - n[i]);
+    }
+}
+
+/* The colours of hits h[0..m-1] (m <= 4), four in the lanes of one
+ * vector (lanes past m repeat hit 0): the unit normal grad f = J^-T dg
+ * (trace.glsl's surface_normal; a zero gradient faces the viewer), then
+ * the lights (as__shade_lit4). Each lane does the scalar code's
+ * operations in its order, so the same bits; the divisions and square
+ * roots of four hits overlap (shading was a quarter of the Barth
+ * sextic's frame, one hit at a time). */
+AS_AVX2_CLONES static void shade_hits(const frame_in *F, int m,
+                                      shade_lane *h)
 {
     const as_frustum *fr = F->fr;
     double mx = AS_MAX(fr->width - 1, 1), my = AS_MAX(fr->height - 1, 1);
-    double u = px / mx, v = py / my, span = sl[5] - sl[4];
-    double w = sl[4] + t * span, J[3][3];
-    double su = (sl[1] - sl[0]) / mx, sv = (sl[3] - sl[2]) / my;
-    for (int i = 0; i < 3; i++) {
-        double dn_du = (1 - v) * (fr->near[1][i] - fr->near[0][i]) +
-                       v * (fr->near[3][i] - fr->near[2][i]);
-        double df_du = (1 - v) * (fr->far[1][i] - fr->far[0][i]) +
-                       v * (fr->far[3][i] - fr->far[2][i]);
-        double dn_dv = (1 - u) * (fr->near[2][i] - fr->near[0][i]) +
-                       u * (fr->near[3][i] - fr->near[1][i]);
-        double df_dv = (1 - u) * (fr->far[2][i] - fr->far[0][i]) +
-                       u * (fr->far[3][i] - fr->far[1][i]);
-        J[0][i] = su * (dn_du + w * (df_du - dn_du));
-        J[1][i] = sv * (dn_dv + w * (df_dv - dn_dv));
-        J[2][i] = span * (f[i] - n[i]);
-    }
-    /* J^T g = dg: g = (dg0 (b x c) + dg1 (c x a) + dg2 (a x b)) / det */
-    double bc[3], ca[3], ab[3];
-    as__cross(J[1], J[2], bc);
-    as__cross(J[2], J[0], ca);
-    as__cross(J[0], J[1], ab);
-    double det = as__dot(J[0], bc);
-    for (int i = 0; i < 3; i++)
-        out[i] = (dg[0] * bc[i] + dg[1] * ca[i] + dg[2] * ab[i]) / det;
-    if (!(as__unit3(out) > 0))
+    as__v4d uv[2], t, w, sc[3], dg[3], n[3], f[3], len;
+    for (int k = 0; k < 4; k++) {
+        const shade_lane *l = h + (k < m ? k : 0);
+        const float *sl = l->sl;
+        lane_gradient(F, l, k, dg);
+        uv[0][k] = l->px, uv[1][k] = l->py, t[k] = l->t;
+        sc[0][k] = sl[1] - sl[0]; /* in float, as the slab's floats are */
+        sc[1][k] = sl[3] - sl[2];
+        sc[2][k] = sl[5] - sl[4];
+        w[k] = sl[4];
         for (int i = 0; i < 3; i++)
-            out[i] = -fr->forward[i];
-}
-
-/* The colour of a hit at slab t of ray r (through (px, py)) into rgb;
- * 0 if its normal is not finite. */
-static int shade_hit(const frame_in *F, const float *sl, double px,
-                     double py, double t, const ray *r, const double n[3],
-                     const double f[3], float rgb[3])
-{
-    double bt[NMAX], dbt[NMAX], dg[3] = {0, 0, 0}, nrm[3], view[3];
-    basis_d(F->d, t, bt, dbt);
-    for (int k = 0; k < F->n; k++) {
-        dg[0] += r->cu[k] * bt[k];
-        dg[1] += r->cv[k] * bt[k];
-        dg[2] += r->c[k] * dbt[k];
+            n[i][k] = l->n[i], f[i][k] = l->f[i];
     }
-    surface_normal(F, sl, px, py, t, n, f, dg, nrm);
-    if (!isfinite(nrm[0]) || !isfinite(nrm[1]) || !isfinite(nrm[2]))
-        return 0;
+    uv[0] /= mx, uv[1] /= my;
+    w += t * sc[2];
+    sc[0] /= mx, sc[1] /= my;
+    as__v4d J[3][3], bc[3], ca[3], ab[3], nrm[3], view[3];
+    lanes_jacobian(fr, uv, &w, sc, n, f, J);
+    /* J^T g = dg: g = (dg0 (b x c) + dg1 (c x a) + dg2 (a x b)) / det */
+    v4_cross(J[1], J[2], bc);
+    v4_cross(J[2], J[0], ca);
+    v4_cross(J[0], J[1], ab);
+    as__v4d det = AS_V4_DOT(J[0], bc);
     for (int i = 0; i < 3; i++)
+        nrm[i] = (dg[0] * bc[i] + dg[1] * ca[i] + dg[2] * ab[i]) / det;
+    as__v4_unit3(nrm, &len);
+    as__v4l unit = len > 0.0;
+    as__v4l finite = unit | ~unit; /* all lanes */
+    for (int i = 0; i < 3; i++) {
+        nrm[i] = AS_V4_SEL(unit, nrm[i], AS_V4_SPLAT(-fr->forward[i]));
+        finite &= (nrm[i] - nrm[i]) == 0.0;
         view[i] = n[i] - f[i];
-    as__unit3(view);
-    as__shade_lit(&F->style, (const double(*)[3])F->light, nrm, view, rgb);
-    return 1;
+    }
+    as__v4_unit3(view, &len);
+    float rgb[4][3];
+    as__shade_lit4(&F->style, (const double(*)[3])F->light, nrm, view, rgb);
+    for (int k = 0; k < m; k++) {
+        memcpy(h[k].rgb, rgb[k], sizeof rgb[k]);
+        h[k].ok = finite[k] != 0;
+    }
 }
 
 /* lrintf(255 fminf(1, fmaxf(0, c))) per channel without the three
@@ -1101,59 +1150,168 @@ static double start_hint(const hint *h, int slot, const float *sl, float up)
     return t >= 0 && t <= 1 ? t : -1;
 }
 
-/* Trace pixel (p, q) as the ray pass does: colour, depth and its doubt;
- * h: the hit of the pixel left of it, replaced by this one's; up: the
- * depth of the pixel above where this worker traced it, else negative. */
-static void trace_pixel(const frame_in *F, int p, int q, hint *h, float up)
+/* Pixels of a row the ray pass takes at a time (trace_span): its three
+ * passes over them leave each pass's pixels independent of one another,
+ * so that the core overlaps their work; only the root search of a pixel
+ * waits for the one before it (its hint). */
+#define SPAN 64
+
+/* A span's pixel between the passes: its ray (n, f) and the part [a, b]
+ * of it that can hold a hit (ok), its tile's first slot; then the slab
+ * index of its hit (-1: none) and the hit's slab t. */
+typedef struct span_px {
+    double n[3], f[3], a, b, t;
+    int first, ok, k;
+} span_px;
+
+/* Pass 1: the rays of pixels p0..p1-1 of row q and their intervals
+ * (independent per pixel: the square root and divisions of one overlap
+ * the next's). */
+static void span_rays(const frame_in *F, int q, int p0, int p1, span_px *s)
+{
+    const as_plan *pl = F->pl;
+    const unsigned char *blk = F->blocks + (size_t)(q / BLOCK) * F->bx;
+    for (int p = p0; p < p1; p++, s++) {
+        s->k = -1;
+        s->ok = 0;
+        if (!blk[p / BLOCK])
+            continue;
+        s->first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
+        col_ray_at(F, p, 0, q, s->n, s->f);
+        s->ok = s->first >= 0 &&
+                ray_interval(F, p, q, s->n, s->f, &s->a, &s->b);
+    }
+}
+
+/* Pass 2 for pixel (p, q): the first hit over its slabs (s->k, s->t and
+ * its depth) and its doubt; h: the hit of the pixel left of it, replaced
+ * by this one's; up: the depth of the pixel above where this worker
+ * traced it, else negative. */
+static void root_pixel(const frame_in *F, int p, int q, span_px *s, hint *h,
+                       float up)
 {
     const as_plan *pl = F->pl;
     size_t idx = (size_t)q * F->fr->width + p;
-    float rgb[4] = {F->style.background[0], F->style.background[1],
-                    F->style.background[2], F->style.background[3]};
-    float depth = AS_DEPTH_MISS;
-    int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
     int unc = 0, hit = -1;
-    double n[3], f[3], a, b, thit = 0;
-    col_ray_at(F, p, 0, q, n, f);
-    if (first >= 0 && ray_interval(F, p, q, n, f, &a, &b)) {
-        for (int k = 0; k < pl->slabs; k++) {
-            const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + k);
-            double ta, tb, e = F->round_err + sl[8];
-            search S;
-            if (!slab_interval(sl, a, b, &ta, &tb))
-                continue;
-            ray r;
-            int col = p - (int)sl[6];
-            ray_poly(F, first + k, col, row_basis(F, h, k, first + k, sl, q),
-                     &r);
-            if (certain_miss(F->n, r.c, e, &S))
-                continue; /* a certain miss in this slab */
-            double t = slab_root(F, r.c, ta, tb,
-                                 start_hint(h, first + k, sl, up), &S);
-            if (!unc &&
-                ray_uncertain(F->d, r.c, &S, ta, tb, t, sl[5] - sl[4], e))
-                unc = 1 + k;
-            if (t < 0)
-                continue;
-            ray_du(F, first + k, col, &r);
-            ray_dv(F, first + k, col, row_dbasis(F, h, k, sl, q), &r);
-            hit = first + k;
-            thit = t;
-            depth = (float)(sl[4] + t * (sl[5] - sl[4]));
-            if (shade_hit(F, sl, p, q, t, &r, n, f, rgb) && isfinite(depth))
-                rgb[3] = 1;
-            else {
-                rgb[0] = rgb[2] = rgb[3] = 1, rgb[1] = 0; /* flagged */
-                depth = AS_DEPTH_NONFINITE;
-            }
-            break;
-        }
+    double thit = 0;
+    F->depth[idx] = AS_DEPTH_MISS;
+    for (int k = 0; s->ok && k < pl->slabs; k++) {
+        int slot = s->first + k;
+        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * slot;
+        double ta, tb, e = F->round_err + sl[8];
+        search S;
+        if (!slab_interval(sl, s->a, s->b, &ta, &tb))
+            continue;
+        ray r;
+        ray_poly(F, slot, p - (int)sl[6], row_basis(F, h, k, slot, sl, q),
+                 &r);
+        if (certain_miss(F->n, r.c, e, &S))
+            continue; /* a certain miss in this slab */
+        double t = slab_root(F, r.c, ta, tb, start_hint(h, slot, sl, up),
+                             &S);
+        if (!unc && ray_uncertain(F->d, r.c, &S, ta, tb, t, sl[5] - sl[4], e))
+            unc = 1 + k;
+        if (t < 0)
+            continue;
+        hit = slot;
+        thit = t;
+        s->k = k;
+        s->t = t;
+        F->depth[idx] = (float)(sl[4] + t * (sl[5] - sl[4]));
+        break;
     }
-    put_rgba(F->rgba + 4 * idx, rgb);
-    F->depth[idx] = depth;
     F->unc[idx] = (unsigned char)unc;
     h->slot = hit;
     h->t = thit;
+}
+
+/* Hits of the ray pass shaded (shade_hits) and their pixels written: a
+ * pixel whose normal or depth is not finite is flagged. */
+static void put_hits(const frame_in *F, int m, shade_lane *L,
+                     const size_t *at)
+{
+    shade_hits(F, m, L);
+    for (int k = 0; k < m; k++) {
+        float rgb[4] = {L[k].rgb[0], L[k].rgb[1], L[k].rgb[2], 1};
+        if (!L[k].ok || !isfinite(F->depth[at[k]])) {
+            rgb[0] = rgb[2] = rgb[3] = 1, rgb[1] = 0; /* flagged */
+            F->depth[at[k]] = AS_DEPTH_NONFINITE;
+        }
+        put_rgba(F->rgba + 4 * at[k], rgb);
+    }
+}
+
+/* Pass 3: the colours of pixels p0..p1-1 of row q, the hits four at a
+ * time (their rays formed again, the same bits as pass 2's). */
+static void shade_span(const frame_in *F, int q, int p0, int p1,
+                       const span_px *s, hint *h)
+{
+    float bg[4] = {F->style.background[0], F->style.background[1],
+                   F->style.background[2], F->style.background[3]};
+    shade_lane L[4];
+    size_t at[4];
+    int m = 0;
+    for (int p = p0; p < p1; p++, s++) {
+        size_t idx = (size_t)q * F->fr->width + p;
+        if (s->k < 0) {
+            put_rgba(F->rgba + 4 * idx, bg);
+            continue;
+        }
+        int slot = s->first + s->k;
+        const float *sl = F->pl->slots + AS_PLAN_SLOT_FLOATS * slot;
+        int col = p - (int)sl[6];
+        shade_lane *l = L + m;
+        ray_poly(F, slot, col, row_basis(F, h, s->k, slot, sl, q), &l->r);
+        ray_du(F, slot, col, &l->r);
+        ray_dv(F, slot, col, row_dbasis(F, h, s->k, sl, q), &l->r);
+        l->sl = sl;
+        l->px = p, l->py = q, l->t = s->t;
+        memcpy(l->n, s->n, sizeof l->n);
+        memcpy(l->f, s->f, sizeof l->f);
+        at[m++] = idx;
+        if (m == 4) {
+            put_hits(F, m, L, at);
+            m = 0;
+        }
+    }
+    if (m)
+        put_hits(F, m, L, at);
+}
+
+/* Pass 2 for pixel (p, q) of a group: a miss outside the active blocks,
+ * else root_pixel with the depth above where it lies in the same
+ * ROW_CHUNK rows: the pool's chunks, so that this worker traced it (a
+ * caller without a pool gets all rows at once, and the test is the same
+ * for it: any thread count draws the same picture). */
+static void root_at(const frame_in *F, int p, int q, span_px *s, hint *h)
+{
+    int W = F->fr->width;
+    size_t idx = (size_t)q * W + p;
+    if (!s->ok && !F->blocks[(size_t)(q / BLOCK) * F->bx + p / BLOCK]) {
+        h->slot = -1;
+        F->depth[idx] = AS_DEPTH_MISS;
+        F->unc[idx] = 0;
+        return;
+    }
+    root_pixel(F, p, q, s, h, q % ROW_CHUNK ? F->depth[idx - W] : -1);
+}
+
+/* Pixels p0..p1-1 (at most SPAN) of rows q0..q0+rows-1 (rows <=
+ * ROW_CHUNK, q0 a multiple of it) in the three passes, the root pass
+ * column by column: a pixel's hint is the one to its left in its row
+ * (h[r], carried from the span before) or the one above, in the group,
+ * traced just before it. */
+static void trace_group(const frame_in *F, int q0, int rows, int p0, int p1,
+                        hint *h)
+{
+    span_px px[ROW_CHUNK][SPAN];
+    for (int r = 0; r < rows; r++)
+        span_rays(F, q0 + r, p0, p1, px[r]);
+    for (int p = p0; p < p1; p++)
+        for (int r = 0; r < rows; r++)
+            root_at(F, p, q0 + r, &px[r][p - p0], &h[r]);
+    for (int r = 0; r < rows; r++)
+        shade_span(F, q0 + r, p0, p1, px[r], &h[r]);
 }
 
 static void trace_rows(void *arg, int worker, size_t begin, size_t end)
@@ -1161,28 +1319,13 @@ static void trace_rows(void *arg, int worker, size_t begin, size_t end)
     const frame_in *F = arg;
     int W = F->fr->width;
     (void)worker;
-    for (size_t q = begin; q < end; q++) {
-        hint h;
-        hint_reset(&h);
-        for (int p = 0; p < W; p++) {
-            if (F->blocks[(q / BLOCK) * F->bx + p / BLOCK]) {
-                /* the row above where it lies in the same ROW_CHUNK
-                 * rows: the pool's chunks, so that this worker traced
-                 * it; a caller without a pool gets all rows at once, and
-                 * the test is the same for it (any thread count draws
-                 * the same picture) */
-                float up = q % ROW_CHUNK ? F->depth[(q - 1) * W + p] : -1;
-                trace_pixel(F, p, (int)q, &h, up);
-                continue;
-            }
-            h.slot = -1;
-            size_t idx = q * W + p;
-            float bg[4] = {F->style.background[0], F->style.background[1],
-                           F->style.background[2], F->style.background[3]};
-            put_rgba(F->rgba + 4 * idx, bg);
-            F->depth[idx] = AS_DEPTH_MISS;
-            F->unc[idx] = 0;
-        }
+    for (size_t q0 = begin; q0 < end; q0 += ROW_CHUNK) {
+        int rows = (int)AS_MIN((size_t)ROW_CHUNK, end - q0);
+        hint h[ROW_CHUNK];
+        for (int r = 0; r < rows; r++)
+            hint_reset(&h[r]);
+        for (int p0 = 0; p0 < W; p0 += SPAN)
+            trace_group(F, (int)q0, rows, p0, AS_MIN(p0 + SPAN, W), h);
     }
 }
 
@@ -1316,9 +1459,33 @@ static double sample_root(const frame_in *F, const double *c, double ta,
  * uncertain test cannot vouch for it (then it is traced again from f). */
 #define SAMPLE_IN_DOUBT (-1.0f)
 
-/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q) into out. */
-static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
-                         int k, float out[4])
+/* Samples' hits waiting for their colours (shade_hits), four at a time:
+ * lane i's colour goes to out[i] (its alpha is set). */
+typedef struct sample_batch {
+    int m;
+    shade_lane lane[4];
+    float *out[4];
+} sample_batch;
+
+static void flush_samples(const frame_in *F, sample_batch *b)
+{
+    if (!b->m)
+        return;
+    shade_hits(F, b->m, b->lane);
+    for (int i = 0; i < b->m; i++) {
+        float *out = b->out[i];
+        if (b->lane[i].ok)
+            memcpy(out, b->lane[i].rgb, sizeof b->lane[i].rgb);
+        else
+            out[0] = out[2] = 1, out[1] = 0;
+    }
+    b->m = 0;
+}
+
+/* Sample k (2x2 at +-1/4 pixel) of pixel (p, q) into out: a miss, a
+ * sample in doubt, or a hit whose colour b brings later. */
+static void trace_sample(const frame_in *F, sample_tables *st,
+                         sample_batch *sb, int p, int q, int k, float out[4])
 {
     const as_plan *pl = F->pl;
     int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
@@ -1329,7 +1496,6 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
     double w = F->depth[idx]; /* the pixel's hit */
     int was = F->unc[idx] & UNC_WAS;
     double bu[NMAX], dbu[NMAX];
-    float rgb[3];
     for (int i = 0; i < 3; i++)
         out[i] = F->style.background[i];
     out[3] = 0;
@@ -1345,37 +1511,41 @@ static void trace_sample(const frame_in *F, sample_tables *st, int p, int q,
         double ta, tb, e = F->round_err + sl[8];
         int checked = was || e > SAMPLE_CHECK_ERR;
         search S;
-        ray rr;
+        shade_lane *l = sb->lane + sb->m; /* this hit's, if it is one */
+        ray *rr = &l->r;
         if (!slab_interval(sl, a, b, &ta, &tb))
             continue;
         const double *t = sample_t(F, st, r, s, first + s, q, v);
-        contract(F->n, F->rl, bu, t, rr.c);
+        contract(F->n, F->rl, bu, t, rr->c);
         /* the pixel's own hit, where it lies in this slab, starts the
          * search (near_root checks that nothing lies before it) */
         double hint = (w - sl[4]) / (sl[5] - sl[4]), th;
         hint = w >= 0 && hint >= 0 && hint <= 1 ? hint : -1;
         if (checked) {
-            if (certain_miss(F->n, rr.c, e, &S))
+            if (certain_miss(F->n, rr->c, e, &S))
                 continue; /* a certain miss in this slab */
-            th = slab_root(F, rr.c, ta, tb, hint, &S);
-            if (ray_uncertain(F->d, rr.c, &S, ta, tb, th, sl[5] - sl[4],
+            th = slab_root(F, rr->c, ta, tb, hint, &S);
+            if (ray_uncertain(F->d, rr->c, &S, ta, tb, th, sl[5] - sl[4],
                               e)) {
                 out[0] = (float)s;
                 out[3] = SAMPLE_IN_DOUBT;
                 return;
             }
         } else
-            th = sample_root(F, rr.c, ta, tb, hint);
+            th = sample_root(F, rr->c, ta, tb, hint);
         if (th < 0)
             continue;
-        contract(F->n, F->rl, dbu, t, rr.cu);
+        contract(F->n, F->rl, dbu, t, rr->cu);
         contract(F->n, F->rl, bu, sample_tv(F, st, r, s, first + s, v),
-                 rr.cv);
-        if (shade_hit(F, sl, px, py, th, &rr, n, f, rgb))
-            memcpy(out, rgb, sizeof rgb);
-        else
-            out[0] = out[2] = 1, out[1] = 0;
+                 rr->cv);
+        l->sl = sl;
+        l->px = px, l->py = py, l->t = th;
+        memcpy(l->n, n, sizeof l->n);
+        memcpy(l->f, f, sizeof l->f);
         out[3] = 1;
+        sb->out[sb->m++] = out;
+        if (sb->m == 4)
+            flush_samples(F, sb);
         return;
     }
 }
@@ -1395,13 +1565,16 @@ static void aa_body(void *arg, int worker, size_t begin, size_t end)
     size_t m = sample_table_reals(j->F);
     sample_tables st = {.t = j->tables + 2 * m * (size_t)worker};
     st.tv = st.t + m;
+    sample_batch sb = {.m = 0};
     sample_tables_reset(&st);
     for (size_t i = begin; i < end; i++) {
         uint32_t e = j->edges[i];
         int p = (int)(e & 0xffffu), q = (int)(e >> 16);
         for (int k = 0; k < 4; k++)
-            trace_sample(j->F, &st, p, q, k, j->samples + 16 * i + 4 * k);
+            trace_sample(j->F, &st, &sb, p, q, k,
+                         j->samples + 16 * i + 4 * k);
     }
+    flush_samples(j->F, &sb);
 }
 
 /* Rows begin..end-1: unc[pixel] = UNC_EDGE where the pixel is a

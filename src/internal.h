@@ -51,6 +51,11 @@ typedef double as__v4du
 #define AS_V4(p) (*(as__v4du *)(p))
 /* A vector of four x. */
 #define AS_V4_SPLAT(x) ((as__v4d){(x), (x), (x), (x)})
+/* A comparison's lanes (all ones where true) and the lanes of a where m
+ * is true, of b elsewhere. */
+typedef long long as__v4l __attribute__((vector_size(4 * sizeof(long long))));
+#define AS_V4_SEL(m, a, b)                                                    \
+    ((as__v4d)(((as__v4l)(a) & (m)) | ((as__v4l)(b) & ~(m))))
 /* AS_FOR4(i, n, V, S): V for i = 0, 4, 8, ... while i + 4 <= n (the
  * vector statement for i .. i + 3), then S for each i left below n. */
 #define AS_FOR4(i, n, V, S)                                                   \
@@ -269,6 +274,23 @@ static inline double as__unit3(double v[3])
     return n;
 }
 double as__normalize(double v[3]);
+
+/* as__dot and as__unit3 on four 3-vectors at once (lane k: vector k),
+ * the same bits per lane; *len: the lengths. Vectors go by address or
+ * in macros: a vector argument's ABI differs between AVX2 clones and the
+ * rest. */
+#define AS_V4_DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
+
+static inline void as__v4_unit3(as__v4d v[3], as__v4d *len)
+{
+    as__v4d d = AS_V4_DOT(v, v);
+    as__v4d n = {sqrt(d[0]), sqrt(d[1]), sqrt(d[2]), sqrt(d[3])};
+    as__v4l pos = n > 0.0;
+    as__v4d by = AS_V4_SEL(pos, n, AS_V4_SPLAT(1.0));
+    for (int i = 0; i < 3; i++)
+        v[i] = AS_V4_SEL(pos, v[i] / by, v[i]);
+    *len = n;
+}
 
 /* as_clip_interval's part after as_clip_resolve, for a clip already
  * resolved (the CPU ray caster's per ray: the resolve's copy was a tenth
@@ -609,6 +631,11 @@ void as__shade(const as_style *st, const as_frustum *fr, const double n[3],
  * for a frame's many hits. */
 void as__shade_lit(const as_style *st, const double (*L)[3],
                    const double n[3], const double view[3], float rgb[3]);
+/* as__shade_lit on four hits at once (lane k of each vector is hit k's),
+ * the same bits per lane; the colours into rgb[k]. */
+void as__shade_lit4(const as_style *st, const double (*L)[3],
+                    const as__v4d n[3], const as__v4d view[3],
+                    float rgb[4][3]);
 /* A light's direction (camera space: x right, y up, z towards the viewer)
  * in world coordinates, unit length. */
 void as__light_world(const as_frustum *fr, const float dir[3],

@@ -106,6 +106,75 @@ void as__shade_lit(const as_style *st, const double (*L)[3],
             (float)as__fmin(1, base[i] * diff[i] + st->specular * spec[i]);
 }
 
+/* ---- four hits at once (the CPU ray caster's): as__shade_lit's
+ * operations in its order on each lane, so the same bits ---- */
+
+/* as__fmax(0, x) and as__fmin(1, x) per lane (x a plain variable). */
+#define V4_MAX0(x) AS_V4_SEL((0.0 > (x)) | ((x) != (x)), AS_V4_SPLAT(0.0), (x))
+#define V4_MIN1(x) AS_V4_SEL((1.0 < (x)) | ((x) != (x)), AS_V4_SPLAT(1.0), (x))
+
+/* spec_pow per lane, *x replaced: the same squarings for all four where
+ * e is whole. */
+static inline void v4_spec_pow(as__v4d *x, double e, unsigned n)
+{
+    if (!n) {
+        for (int k = 0; k < 4; k++)
+            (*x)[k] = pow((*x)[k], e);
+        return;
+    }
+    as__v4d r = AS_V4_SPLAT(1.0), y = *x;
+    for (;;) {
+        if (n & 1)
+            r *= y;
+        n >>= 1;
+        if (!n)
+            break;
+        y *= y;
+    }
+    *x = r;
+}
+
+AS_AVX2_CLONES void as__shade_lit4(const as_style *st, const double (*L)[3],
+                    const as__v4d nrm[3], const as__v4d view[3],
+                    float rgb[4][3])
+{
+    as__v4d nv = AS_V4_DOT(nrm, view), len;
+    as__v4l front = nv >= 0.0;
+    as__v4d n[3], base[3], diff[3], spec[3];
+    for (int i = 0; i < 3; i++) {
+        n[i] = AS_V4_SEL(front, nrm[i], -nrm[i]);
+        base[i] = AS_V4_SEL(front, AS_V4_SPLAT(st->front[i]),
+                             AS_V4_SPLAT(st->back[i]));
+        diff[i] = AS_V4_SPLAT(st->ambient);
+        spec[i] = AS_V4_SPLAT(0);
+    }
+    unsigned whole = whole_power(st->shininess);
+    for (int l = 0; l < st->nlights; l++) {
+        const as_light *li = &st->light[l];
+        as__v4d H[3], Ll[3];
+        for (int i = 0; i < 3; i++) {
+            Ll[i] = AS_V4_SPLAT(L[l][i]);
+            H[i] = Ll[i] + view[i];
+        }
+        as__v4_unit3(H, &len);
+        as__v4d nl = AS_V4_DOT(n, Ll), nh = AS_V4_DOT(n, H);
+        nl = V4_MAX0(nl);
+        nh = V4_MAX0(nh);
+        v4_spec_pow(&nh, st->shininess, whole);
+        nh = AS_V4_SEL(nl > 0.0, nh, AS_V4_SPLAT(0.0));
+        for (int i = 0; i < 3; i++) {
+            diff[i] += nl * (double)li->color[i];
+            spec[i] += nh * (double)li->color[i];
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        as__v4d c = base[i] * diff[i] + (double)st->specular * spec[i];
+        c = V4_MIN1(c);
+        for (int k = 0; k < 4; k++)
+            rgb[k][i] = (float)c[k];
+    }
+}
+
 void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
                const double view[3], float rgb[3])
 {

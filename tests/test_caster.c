@@ -15,6 +15,7 @@
  * the identically zero equation. No GL.
  */
 #include "util.h"
+#include "internal.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -306,6 +307,65 @@ static void test_threads_same(void **state)
 }
 
 /* Bad options and scenes: AS_ERR_ARG with a message, nothing drawn. */
+/* A random unit vector, or (one in eight) an awkward one: zero, NaN,
+ * or a copy of `like` (a view along the normal) or its negation. */
+static void odd_vector(unsigned *seed, const double like[3], double v[3])
+{
+    int kind = rand_r(seed) % 16;
+    for (int i = 0; i < 3; i++)
+        v[i] = 2.0 * rand_r(seed) / RAND_MAX - 1;
+    if (kind == 0)
+        v[0] = v[1] = v[2] = 0;
+    else if (kind == 1)
+        v[rand_r(seed) % 3] = NAN;
+    else if (kind == 2 || kind == 3)
+        for (int i = 0; i < 3; i++)
+            v[i] = kind == 2 ? like[i] : -like[i];
+    else
+        as__unit3(v);
+}
+
+/* The four-lane lighting (as__shade_lit4, the caster's shading of four
+ * hits at once) gives each lane the bits of the one-hit code
+ * (as__shade_lit), on random and awkward normals and views, for whole
+ * and fractional shininess and one to four lights. */
+static void test_shade_lanes(void **state)
+{
+    (void)state;
+    unsigned seed = 7;
+    for (int trial = 0; trial < 4000; trial++) {
+        as_style st;
+        as_style_default(&st);
+        st.shininess = trial % 3 == 0 ? 17.5f : trial % 3 == 1 ? 40 : 1;
+        st.nlights = 1 + trial % AS_MAX_LIGHTS;
+        double L[AS_MAX_LIGHTS][3], n[4][3], v[4][3];
+        for (int l = 0; l < st.nlights; l++) {
+            for (int i = 0; i < 3; i++) {
+                L[l][i] = 2.0 * rand_r(&seed) / RAND_MAX - 1;
+                st.light[l].color[i] = (float)rand_r(&seed) / RAND_MAX;
+            }
+            as__unit3(L[l]);
+        }
+        as__v4d nv[3], vv[3];
+        for (int k = 0; k < 4; k++) {
+            double up[3] = {0, 0, 1};
+            odd_vector(&seed, up, n[k]);
+            odd_vector(&seed, n[k], v[k]);
+            for (int i = 0; i < 3; i++)
+                nv[i][k] = n[k][i], vv[i][k] = v[k][i];
+        }
+        float lanes[4][3], one[3];
+        as__shade_lit4(&st, (const double(*)[3])L, nv, vv, lanes);
+        for (int k = 0; k < 4; k++) {
+            as__shade_lit(&st, (const double(*)[3])L, n[k], v[k], one);
+            if (memcmp(one, lanes[k], sizeof one) != 0)
+                fail_msg("trial %d lane %d: %.9g %.9g %.9g against %.9g "
+                         "%.9g %.9g", trial, k, lanes[k][0], lanes[k][1],
+                         lanes[k][2], one[0], one[1], one[2]);
+        }
+    }
+}
+
 static void test_contracts(void **state)
 {
     (void)state;
@@ -361,6 +421,7 @@ static void test_contracts(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_shade_lanes),
         cmocka_unit_test(test_contracts),
         cmocka_unit_test(test_threads_same),
         cmocka_unit_test(test_matches_reference),
