@@ -154,6 +154,10 @@ clean:
 	rm -rf $(BUILD)
 
 Q = @
+# The CPU ray caster's vector-lane helpers take vectors by value, always
+# inlined (no call's ABI involved): GCC's note on that ABI is noise there.
+$(BUILD)/src/cpu_trace.o: AS_CFLAGS += -Wno-psabi
+
 $(BUILD)/src/%.o: src/%.c
 	@mkdir -p $(dir $@)
 	@echo "  CC      $<"

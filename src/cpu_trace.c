@@ -14,6 +14,7 @@
  */
 #include "internal.h"
 
+#include <assert.h>
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
@@ -48,6 +49,7 @@ struct as_cpu_renderer {
     as_plan plan;
     as__pool *pool;
     int pool_threads;   /* the count the pool was made for (0: none yet) */
+    int one_ray;        /* pass 2 one ray at a time (as__cpu_one_ray)     */
     unsigned char *blocks, *unc;
     double *block_w;    /* per pixel block the w range of its cells      */
     uint32_t *list;     /* uncertain pixels, then their patches          */
@@ -76,6 +78,11 @@ as_status as_cpu_renderer_create(as_cpu_renderer **out)
         return as__fail(AS_ERR_NOMEM, "out of memory for a CPU renderer");
     as__plan_init(&(*out)->plan);
     return AS_OK;
+}
+
+void as__cpu_one_ray(as_cpu_renderer *r, int on)
+{
+    r->one_ray = on;
 }
 
 void as_cpu_renderer_destroy(as_cpu_renderer *r)
@@ -485,6 +492,7 @@ typedef struct frame_in {
     const unsigned char *blocks;
     const double *block_w; /* per block: every hit's w lies in it       */
     int bx;
+    int lanes; /* pass 2 may take four rays at once (roots4) */
     double round_err;
     double light[AS_MAX_LIGHTS][3]; /* the style's lights in world space */
     const struct col_ray *cols;     /* col_rays                          */
@@ -1137,17 +1145,15 @@ static const double *row_dbasis(const frame_in *F, hint *h, int k,
     return h->dbv[k];
 }
 
-/* Where a search in slab sl starts: the hit of the pixel to the left
- * where it lies in this slab (slot), else the hit above at depth up (w,
- * negative for none) where it lies in sl, else -1 (slab t). */
-static double start_hint(const hint *h, int slot, const float *sl, float up)
+/* Where a search in slab `slot` starts: the hit of the pixel to the left
+ * where it lies in this slab, else -1 (slab t). The hit above, where the
+ * one to the left was none, made the Barth sextic's frame 3% more
+ * instructions and drew the same picture: a miss started from it tries
+ * near_root's window before it searches the whole piece anyway. Without
+ * it a pixel waits on no other row, so four rows go in step (roots4). */
+static double start_hint(const hint *h, int slot)
 {
-    if (h->slot == slot)
-        return h->t;
-    if (!(up >= 0))
-        return -1;
-    double t = (up - sl[4]) / (sl[5] - sl[4]);
-    return t >= 0 && t <= 1 ? t : -1;
+    return h->slot == slot ? h->t : -1;
 }
 
 /* Pixels of a row the ray pass takes at a time (trace_span): its three
@@ -1185,10 +1191,8 @@ static void span_rays(const frame_in *F, int q, int p0, int p1, span_px *s)
 
 /* Pass 2 for pixel (p, q): the first hit over its slabs (s->k, s->t and
  * its depth) and its doubt; h: the hit of the pixel left of it, replaced
- * by this one's; up: the depth of the pixel above where this worker
- * traced it, else negative. */
-static void root_pixel(const frame_in *F, int p, int q, span_px *s, hint *h,
-                       float up)
+ * by this one's. */
+static void root_pixel(const frame_in *F, int p, int q, span_px *s, hint *h)
 {
     const as_plan *pl = F->pl;
     size_t idx = (size_t)q * F->fr->width + p;
@@ -1207,7 +1211,7 @@ static void root_pixel(const frame_in *F, int p, int q, span_px *s, hint *h,
                  &r);
         if (certain_miss(F->n, r.c, e, &S))
             continue; /* a certain miss in this slab */
-        double t = slab_root(F, r.c, ta, tb, start_hint(h, slot, sl, up),
+        double t = slab_root(F, r.c, ta, tb, start_hint(h, slot),
                              &S);
         if (!unc && ray_uncertain(F->d, r.c, &S, ta, tb, t, sl[5] - sl[4], e))
             unc = 1 + k;
@@ -1278,11 +1282,589 @@ static void shade_span(const frame_in *F, int q, int p0, int p1,
         put_hits(F, m, L, at);
 }
 
-/* Pass 2 for pixel (p, q) of a group: a miss outside the active blocks,
- * else root_pixel with the depth above where it lies in the same
- * ROW_CHUNK rows: the pool's chunks, so that this worker traced it (a
- * caller without a pool gets all rows at once, and the test is the same
- * for it: any thread count draws the same picture). */
+/* ---- pass 2 on four rays at once: a column of a group's four rows ----
+ *
+ * The rays of pixels (p, q0 + r), r = 0..3, in the lanes of one vector,
+ * on the common paths of root_pixel: a certain miss in a slab, a polygon
+ * of one sign after the restriction, and a hit found from the hint to its
+ * left (near_root's window, Newton's steps in step with each other) with
+ * the uncertain test's usual answers. Each lane does the scalar code's
+ * operations in its order: the same bits. A lane that leaves those paths
+ * (a search without a hint that must subdivide, a fall-back to
+ * as_root_first, a test that needs the exclusion or part_in_doubt, a hint
+ * that would come from the lane above) is left to root_pixel, in row
+ * order after the others (docs/DESIGN.md, "The CPU ray caster"). The
+ * helpers take and give vectors by value: always inlined, so no call's
+ * ABI is involved (-Wpsabi). */
+
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef as__v4d v4;
+typedef as__v4l m4;
+#define V4_INLINE static inline __attribute__((always_inline))
+/* roots4's loops over the coefficients, unrolled completely at the
+ * degrees it is compiled for one at a time (up to LANES_DEGREE). */
+#define LANES_DEGREE 8
+#define LANES_DEGREES(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8)
+#define LANES_UNROLL "GCC unroll 9"
+#define SEL AS_V4_SEL
+#define SPLAT AS_V4_SPLAT
+
+V4_INLINE int m4_any(m4 m)
+{
+    return (m[0] | m[1] | m[2] | m[3]) != 0;
+}
+
+V4_INLINE int m4_all(m4 m)
+{
+    return (m[0] & m[1] & m[2] & m[3]) != 0;
+}
+
+V4_INLINE v4 v4_abs(v4 x)
+{
+    return (v4)((m4)x & ~(m4)SPLAT(-0.0));
+}
+
+/* dmin, dmax, as__fmin, as__fmax per lane. */
+V4_INLINE v4 v4_dmin(v4 a, v4 b)
+{
+    return SEL(b < a, b, a);
+}
+
+V4_INLINE v4 v4_dmax(v4 a, v4 b)
+{
+    return SEL(b > a, b, a);
+}
+
+V4_INLINE v4 v4_fmin(v4 a, v4 b)
+{
+    return SEL((a < b) | (b != b), a, b);
+}
+
+V4_INLINE v4 v4_fmax(v4 a, v4 b)
+{
+    return SEL((a > b) | (b != b), a, b);
+}
+
+V4_INLINE m4 v_sign_change(int n, const v4 *c)
+{
+    m4 pos = {0, 0, 0, 0}, neg = pos;
+    _Pragma(LANES_UNROLL) for (int k = 0; k < n; k++) {
+        pos |= c[k] > 0.0;
+        neg |= c[k] < 0.0;
+    }
+    return pos & neg;
+}
+
+V4_INLINE v4 v_min_abs(int n, const v4 *c)
+{
+    v4 m = v4_abs(c[0]);
+    _Pragma(LANES_UNROLL) for (int k = 1; k < n; k++)
+        m = v4_dmin(m, v4_abs(c[k]));
+    return m;
+}
+
+V4_INLINE v4 v_max_abs(int n, const v4 *c)
+{
+    v4 m = SPLAT(0.0);
+    _Pragma(LANES_UNROLL) for (int k = 0; k < n; k++)
+        m = v4_dmax(m, v4_abs(c[k]));
+    return m;
+}
+
+/* polygon_changes and one_root per lane. */
+V4_INLINE m4 v_polygon_changes(int d, const v4 *c)
+{
+    m4 ch = c[d] == 0.0;
+    _Pragma(LANES_UNROLL) for (int i = 0; i < d; i++)
+        ch |= (c[i] == 0.0) | ((c[i] > 0.0) ^ (c[i + 1] > 0.0));
+    return ch;
+}
+
+V4_INLINE m4 v_one_root(int d, const v4 *c)
+{
+    m4 zero = c[d] == 0.0, changes = {0, 0, 0, 0};
+    _Pragma(LANES_UNROLL) for (int k = 0; k < d; k++) {
+        zero |= c[k] == 0.0;
+        changes -= (c[k] > 0.0) ^ (c[k + 1] > 0.0);
+    }
+    return ~zero & (changes == 1);
+}
+
+/* CASTELJAU_LEFT, CASTELJAU_RIGHT and CASTELJAU_SPLIT per lane. */
+V4_INLINE void v_left(int d, v4 *x, v4 t)
+{
+    v4 s = 1.0 - t;
+    _Pragma(LANES_UNROLL) for (int r = 1; r <= d; r++)
+        _Pragma(LANES_UNROLL) for (int i = d; i >= r; i--)
+            x[i] = s * x[i - 1] + t * x[i];
+}
+
+V4_INLINE void v_right(int d, v4 *x, v4 t)
+{
+    v4 s = 1.0 - t;
+    _Pragma(LANES_UNROLL) for (int r = 1; r <= d; r++)
+        _Pragma(LANES_UNROLL) for (int i = 0; i <= d - r; i++)
+            x[i] = s * x[i] + t * x[i + 1];
+}
+
+V4_INLINE void v_split(int d, v4 *x, v4 t, v4 *l)
+{
+    v4 s = 1.0 - t;
+    _Pragma(LANES_UNROLL) for (int r = 0; r <= d; r++) {
+        l[r] = x[0];
+        _Pragma(LANES_UNROLL) for (int i = 0; i < d - r; i++)
+            x[i] = s * x[i] + t * x[i + 1];
+    }
+}
+
+/* x[k] = m ? y[k] : x[k], k <= d. */
+V4_INLINE void v_take(int d, m4 m, const v4 *y, v4 *x)
+{
+    _Pragma(LANES_UNROLL) for (int k = 0; k <= d; k++)
+        x[k] = SEL(m, y[k], x[k]);
+}
+
+/* restrict_to per lane. */
+V4_INLINE void v_restrict(int d, const v4 *c, v4 ta, v4 tb, v4 *out)
+{
+    v4 y[NMAX];
+    memcpy(out, c, (size_t)(d + 1) * sizeof *c);
+    memcpy(y, c, (size_t)(d + 1) * sizeof *c);
+    v_left(d, y, tb);
+    v_take(d, tb < 1.0, y, out);
+    memcpy(y, out, (size_t)(d + 1) * sizeof *c);
+    v_right(d, y, ta / tb);
+    v_take(d, ta > 0.0, y, out);
+}
+
+/* horner per lane: both of its ratios, each lane taking its own. */
+V4_INLINE v4 v_horner(int d, const v4 *cb, v4 x)
+{
+    if (d <= 0)
+        return cb[0];
+    v4 s = 1.0 - x, q = x / s, v = cb[d], p = SPLAT(1.0);
+    _Pragma(LANES_UNROLL) for (int k = d - 1; k >= 0; k--) {
+        v = v * q + cb[k];
+        p *= s;
+    }
+    v4 lo = v * p;
+    q = s / x, v = cb[0], p = SPLAT(1.0);
+    _Pragma(LANES_UNROLL) for (int k = 1; k <= d; k++) {
+        v = v * q + cb[k];
+        p *= x;
+    }
+    return SEL(x <= 0.5, lo, v * p);
+}
+
+V4_INLINE v4 v_eval(int d, const v4 *c, v4 t)
+{
+    if (d <= 0)
+        return c[0];
+    v4 cb[NMAX];
+    _Pragma(LANES_UNROLL) for (int k = 0; k <= d; k++)
+        cb[k] = c[k] * binom[d][k];
+    return v_horner(d, cb, t);
+}
+
+/* horner_pair per lane (d >= 1). */
+V4_INLINE void v_horner_pair(int d, const v4 *cb, const v4 *db, v4 x, v4 *f,
+                             v4 *fp)
+{
+    v4 s = 1.0 - x, q = x / s, v = cb[d], w = db[d - 1], p = SPLAT(1.0);
+    _Pragma(LANES_UNROLL) for (int k = d - 1; k >= 1; k--) {
+        v = v * q + cb[k];
+        w = w * q + db[k - 1];
+        p *= s;
+    }
+    v4 pw_lo = p;
+    v = v * q + cb[0];
+    p *= s;
+    v4 f_lo = v * p, fp_lo = w * pw_lo;
+    q = s / x, v = cb[0], w = db[0], p = SPLAT(1.0);
+    _Pragma(LANES_UNROLL) for (int k = 1; k <= d - 1; k++) {
+        v = v * q + cb[k];
+        w = w * q + db[k];
+        p *= x;
+    }
+    v4 pw_hi = p;
+    v = v * q + cb[d];
+    p *= x;
+    m4 low = x <= 0.5;
+    *f = SEL(low, f_lo, v * p);
+    *fp = SEL(low, fp_lo, w * pw_hi);
+}
+
+/* newton_root per lane, the lanes in act stepping together until each
+ * has stopped. */
+V4_INLINE v4 v_newton(int d, const v4 *c, v4 x, v4 tol, m4 act)
+{
+    v4 cb[NMAX], db[NMAX], lo = SPLAT(0.0), hi = SPLAT(1.0), res = x;
+    _Pragma(LANES_UNROLL) for (int k = 0; k <= d; k++)
+        cb[k] = c[k] * binom[d][k];
+    _Pragma(LANES_UNROLL) for (int k = 0; k < d; k++)
+        db[k] = (double)d * (c[k + 1] - c[k]) * binom[d - 1][k];
+    m4 c0 = c[0] > 0.0;
+    for (int it = 0; it < NEWTON_STEPS && m4_any(act); it++) {
+        v4 f, fp;
+        v_horner_pair(d, cb, db, x, &f, &fp);
+        m4 zero = act & (f == 0.0);
+        res = SEL(zero, x, res);
+        act &= ~zero;
+        m4 same = ~((f > 0.0) ^ c0);
+        lo = SEL(act & same, x, lo);
+        hi = SEL(act & ~same, x, hi);
+        v4 xn = x - f / fp;
+        xn = SEL((xn > lo) & (xn < hi), xn, 0.5 * (lo + hi));
+        m4 stop = act & ((v4_abs(xn - x) <= tol) | (hi - lo <= tol));
+        res = SEL(stop, xn, res);
+        act &= ~stop;
+        x = SEL(act, xn, x);
+    }
+    return SEL(act, x, res);
+}
+
+/* A column's search in one slab, lane by lane: the restricted ray cr
+ * with its largest |c_k|, the root (slab t of the piece, or -1), what
+ * the search proved (cover), cl left of the root and the least |c_k|
+ * that the uncertain test reads. */
+typedef struct search4 {
+    v4 cr[NMAX], cl[NMAX], crmax, t, floor, upto, near;
+} search4;
+
+/* polygon_zero per lane: found, and where, the first zero of the
+ * control polygon. */
+V4_INLINE m4 v_polygon_zero(int d, const v4 *c, v4 *x)
+{
+    m4 found = c[0] == 0.0;
+    *x = SPLAT(0.0);
+    _Pragma(LANES_UNROLL) for (int i = 0; i < d; i++) {
+        m4 z = ~found & (c[i + 1] == 0.0);
+        *x = SEL(z, SPLAT((double)(i + 1) / d), *x);
+        found |= z;
+        m4 ch = ~found & ((c[i] > 0.0) ^ (c[i + 1] > 0.0));
+        *x = SEL(ch, (i + c[i] / (c[i] - c[i + 1])) / d, *x);
+        found |= ch;
+    }
+    return found;
+}
+
+/* converged per lane. */
+V4_INLINE m4 v_converged(v4 x, v4 prev, v4 step, double tol)
+{
+    v4 dd = v4_abs(x - prev);
+    v4 ratio = SEL(step != 0.0, v4_fmin(dd / v4_abs(step), SPLAT(0.99)),
+                   SPLAT(0.0));
+    return (prev >= 0.0) & (dd <= 1e-4) & (dd * ratio / (1.0 - ratio) <= tol);
+}
+
+/* lean_root on the lanes of `go` while none of them keeps a piece for
+ * later: each step splits at the polygon's first zero and goes on with
+ * the right piece where the left one has one sign. The lanes with a root
+ * into *hit and the root into *t, what it proved into *floor and *upto;
+ * the lanes that would keep a piece, or run out of steps, into *fb. */
+V4_INLINE void v_lean_d(int d, const v4 *c, const m4 *gop, v4 *t, m4 *hit,
+                        v4 *floor, v4 *upto, m4 *fb)
+{
+    m4 go = *gop;
+    v4 cc[NMAX], l[NMAX], a = SPLAT(0.0), b = SPLAT(1.0);
+    v4 prev = SPLAT(NAN), step = SPLAT(NAN);
+    memcpy(cc, c, (size_t)(d + 1) * sizeof *cc);
+    *floor = SEL(go, SPLAT(HUGE_VAL), *floor);
+    *upto = SEL(go, SPLAT(0.0), *upto);
+    m4 act = go;
+    for (int it = 0; it < LEAN_STEPS && m4_any(act); it++) {
+        v4 xl;
+        m4 found = v_polygon_zero(d, cc, &xl);
+        m4 none = act & ~found;
+        *floor = SEL(none, v4_dmin(*floor, v_min_abs(d + 1, cc)), *floor);
+        *upto = SEL(none, b, *upto);
+        act &= found;
+        v4 x = a + xl * (b - a);
+        m4 root = act & ((xl <= 0.0) | (xl >= 1.0) |
+                         v_converged(x, prev, step, ROOT_TOL) |
+                         (b - a <= ROOT_TOL));
+        *t = SEL(root, x, *t);
+        *hit |= root;
+        act &= ~root;
+        step = x - prev;
+        prev = x;
+        v_split(d, cc, xl, l);
+        *fb |= act & v_polygon_changes(d, l);
+        act &= ~*fb;
+        *floor = SEL(act, v4_dmin(*floor, v_min_abs(d + 1, l)), *floor);
+        *upto = SEL(act, x, *upto);
+        a = SEL(act, x, a);
+    }
+    *fb |= act;
+}
+
+/* v_lean_d out of line, once per degree (its three uses inlined made
+ * roots4 three times the code to compile). */
+AS_AVX2_CLONES __attribute__((noinline)) static void
+v_lean(int d, const v4 *c, const m4 *go, v4 *t, m4 *hit, v4 *floor, v4 *upto,
+       m4 *fb)
+{
+    switch (d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        v_lean_d(D, c, go, t, hit, floor, upto, fb);                          \
+        return;
+        LANES_DEGREES(CASE)
+#undef CASE
+    default:
+        assert(!"roots4 is compiled up to LANES_DEGREE");
+    }
+}
+
+/* lean_root_on per lane: v_lean on the piece c of [a, b], its root and
+ * what it proved mapped back and the cover joined to (*floor, *upto). */
+V4_INLINE void v_lean_on(int d, const v4 *c, v4 a, v4 b, m4 go, v4 *t,
+                         m4 *hit, v4 *floor, v4 *upto, m4 *fb)
+{
+    v4 x = SPLAT(-1.0), pf = SPLAT(HUGE_VAL), pu = SPLAT(0.0);
+    m4 h = {0, 0, 0, 0};
+    v_lean(d, c, &go, &x, &h, &pf, &pu, fb);
+    h &= go & ~*fb;
+    *t = SEL(h, a + x * (b - a), *t);
+    *hit |= h;
+    m4 upd = go & ~*fb & (pu > 0.0);
+    *floor = SEL(upd, v4_dmin(*floor, pf), *floor);
+    *upto = SEL(upd, a + pu * (b - a), *upto);
+}
+
+/* near_root on the lanes of `go` (x0 in (0, 1)): the polygon left of
+ * the window, its search where it changes sign, then Newton's steps in
+ * the window where it holds exactly one root, else the search of the
+ * rest. Roots into S->t and *hit, the cover into S->floor and S->upto. */
+V4_INLINE void v_near_root(int d, search4 *S, v4 x0, m4 go, m4 *hit,
+                           m4 *fb)
+{
+    v4 l[NMAX], rest[NMAX], y[NMAX];
+    v4 q = x0 - NEAR_WINDOW, r = x0 + NEAR_WINDOW;
+    q = SEL(0.0 > q, SPLAT(0.0), q);
+    r = SEL(1.0 < r, SPLAT(1.0), r);
+    m4 qpos = go & (q > 0.0);
+    memcpy(rest, S->cr, (size_t)(d + 1) * sizeof *rest);
+    memcpy(y, rest, (size_t)(d + 1) * sizeof *y);
+    v_split(d, y, q, l);
+    v_take(d, qpos, y, rest);
+    m4 lch = qpos & v_polygon_changes(d, l);
+    S->floor = SEL(qpos & ~lch, v_min_abs(d + 1, l), S->floor);
+    S->upto = SEL(qpos & ~lch, q, S->upto);
+    if (m4_any(lch)) { /* a root may lie left of the window */
+        m4 h = {0, 0, 0, 0};
+        v_lean_on(d, l, SPLAT(0.0), q, lch, &S->t, &h, &S->floor, &S->upto,
+                  fb);
+        *hit |= h;
+        S->upto = SEL(lch & ~h & ~*fb, q, S->upto);
+        go &= ~h;
+    }
+    go &= ~*fb;
+    v4 m[NMAX]; /* the window's piece */
+    memcpy(m, rest, (size_t)(d + 1) * sizeof *m);
+    memcpy(y, rest, (size_t)(d + 1) * sizeof *y);
+    v_left(d, y, (r - q) / (1.0 - q));
+    v_take(d, r < 1.0, y, m);
+    m4 newton = go & v_one_root(d, m), other = go & ~newton;
+    if (m4_any(other))
+        v_lean_on(d, rest, q, SPLAT(1.0), other, &S->t, hit, &S->floor,
+                  &S->upto, fb);
+    newton &= ~*fb;
+    if (m4_any(newton)) {
+        v4 w = r - q;
+        v4 t = q + v_newton(d, m, (x0 - q) / w, ROOT_TOL / w, newton) * w;
+        S->t = SEL(newton, t, S->t);
+        *hit |= newton;
+    }
+}
+
+/* find_root and slab_root's rest on the lanes of `go` (their polygon on
+ * the slab changes sign): near_root's path where x0 lies in (0, 1),
+ * v_lean's elsewhere; the lanes that leave those paths into *fb. */
+V4_INLINE void v_slab_root(int d, const v4 *c, v4 ta, v4 tb, v4 x0, m4 go,
+                           search4 *S, m4 *fb)
+{
+    v_restrict(d, c, ta, tb, S->cr);
+    memcpy(S->cl, S->cr, (size_t)(d + 1) * sizeof *S->cl);
+    S->crmax = v_max_abs(d + 1, S->cr);
+    m4 hinted = go & (x0 > 0.0) & (x0 < 1.0), bare = go & ~hinted;
+    S->floor = SPLAT(HUGE_VAL);
+    S->upto = SPLAT(0.0);
+    S->t = SPLAT(-1.0);
+    S->near = v_min_abs(d + 1, S->cr);
+    m4 hit = {0, 0, 0, 0};
+    if (m4_any(bare))
+        v_lean(d, S->cr, &bare, &S->t, &hit, &S->floor, &S->upto, fb);
+    if (m4_any(hinted))
+        v_near_root(d, S, x0, hinted, &hit, fb);
+    m4 act = hit & ~*fb;
+    if (!m4_any(act))
+        return;
+    /* find_root's residual check, then slab_root's range check */
+    v4 t = S->t;
+    v4 lim = S->crmax * (8.0 * d * (ROOT_TOL + 1e-15) +
+                         64.0 * d * 2.220446049250313e-16);
+    m4 ok = (v4_abs(v_eval(d, S->cr, t)) <= lim) & (t >= 0.0) & (t <= 1.0);
+    *fb |= act & ~ok;
+    v_left(d, S->cl, t);
+    S->near = SEL(act, v_min_abs(d, S->cl), S->near);
+}
+
+/* root_spread per lane. */
+V4_INLINE v4 v_root_spread(int d, const v4 *c, v4 s, double err, m4 *quad)
+{
+    double h = 1.0 / 64;
+    v4 dc[NMAX];
+    _Pragma(LANES_UNROLL) for (int k = 0; k < d; k++)
+        dc[k] = (double)d * (c[k + 1] - c[k]);
+    v4 d1 = v4_abs(v_eval(d - 1, dc, s));
+    v4 d2 = v4_abs(v_eval(d - 1, dc, v4_fmin(s + h, SPLAT(1.0))) -
+                   v_eval(d - 1, dc, v4_fmax(s - h, SPLAT(0.0)))) /
+            (2 * h);
+    *quad = d2 * err >= 0.1 * d1 * d1;
+    v4 g = d1 * d1 + 2 * d2 * err;
+    v4 sq = {sqrt(g[0]), sqrt(g[1]), sqrt(g[2]), sqrt(g[3])};
+    return SEL(d2 * err < 1e-3 * d1 * d1, err / d1, 2 * err / (d1 + sq));
+}
+
+/* ray_uncertain on the lanes of `test` (their polygon on the slab
+ * changes sign, their search above stayed on its paths): the doubtful
+ * lanes into *unc, those whose answer needs part_in_doubt or the
+ * exclusion test into *fb. tt: the slab t of a hit, else negative. */
+V4_INLINE void v_uncertain(int d, const search4 *S, v4 ta, v4 tb, v4 tt,
+                           double wspan, double e, m4 test, m4 *unc,
+                           m4 *fb)
+{
+    *fb |= test & (S->near < e);
+    test &= ~*fb;
+    m4 hit = test & (tt >= 0.0), quad;
+    v4 wper = (tb - ta) * wspan, s = (tt - ta) / (tb - ta);
+    v4 sp = v_root_spread(d, S->cr, s, UNC_SPREAD_SHARE * e, &quad);
+    m4 doubt = quad & (sp * wper > UNC_SPREAD);
+    v4 g = UNC_GAP / wper;
+    doubt |= ~doubt & (v_eval(d, S->cr, v4_fmax(s - g, SPLAT(0.0))) *
+                           v_eval(d, S->cr, v4_fmin(s + g, SPLAT(1.0))) >
+                       0.0);
+    *unc |= hit & doubt;
+    /* a hit with a sign change left of it, or a miss: no root hides in
+     * [0, hi], by the search's cover where its floor clears twice the
+     * typical rounding (else the exclusion test, on root_pixel) */
+    m4 rest = (hit & ~doubt & v_sign_change(d, S->cl)) | (test & ~hit);
+    v4 hi = s - v4_fmin(v4_fmax(4 * sp, UNC_DW / wper), UNC_GAP / wper);
+    hi = SEL(hit, hi, SPLAT(1.0));
+    rest &= ~(hit & (hi <= 0.0));
+    double typ = UNC_TYPICAL * e;
+    m4 covered = S->floor - LEAN_ROUND(d) * S->crmax > 2 * typ;
+    v4 lo = SEL(covered, v4_fmin(S->upto, hi), SPLAT(0.0));
+    *fb |= rest & ~(lo >= hi);
+}
+
+/* Pass 2 for pixels (p, q0..q0+3) of a group whose four rays all lie in
+ * one tile and have a part to search (col), on the vector paths above;
+ * each lane's result (s->k, s->t, depth, doubt, hint) as root_pixel's,
+ * the lanes left to it into the return value's bits. */
+V4_INLINE unsigned roots4_d(const frame_in *F, int d, int p, int q0,
+                            span_px *const col[4], hint *h)
+{
+    const as_plan *pl = F->pl;
+    int first = col[0]->first;
+    m4 fb = {0, 0, 0, 0}, done = fb, unc4 = fb;
+    v4 a, b, thit = SPLAT(0.0);
+    int unc[4] = {0, 0, 0, 0}, kh[4] = {-1, -1, -1, -1};
+    for (int r = 0; r < 4; r++)
+        a[r] = col[r]->a, b[r] = col[r]->b;
+    for (int k = 0; k < pl->slabs && !m4_all(done | fb); k++) {
+        int slot = first + k;
+        const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * slot;
+        double span = sl[5] - sl[4], e = F->round_err + sl[8];
+        /* slab_interval */
+        v4 ta = v4_dmax(SPLAT(0.0), (a - sl[4]) / span);
+        v4 tb = v4_dmin(SPLAT(1.0), (b - sl[4]) / span);
+        m4 go = ~done & ~fb & (tb > ta);
+        if (!m4_any(go))
+            continue;
+        v4 c[NMAX], x0 = SPLAT(-1.0);
+        for (int r = 0; r < 4; r++) {
+            ray ry;
+            if (!go[r])
+                ry.c[0] = 1, memset(ry.c + 1, 0, (size_t)d * sizeof *ry.c);
+            else
+                ray_poly(F, slot, p - (int)sl[6],
+                         row_basis(F, &h[r], k, slot, sl, q0 + r), &ry);
+            _Pragma(LANES_UNROLL) for (int i = 0; i <= d; i++)
+                c[i][r] = ry.c[i];
+        }
+        /* certain_miss, then the search where the polygon changes sign */
+        m4 changes = v_sign_change(d + 1, c);
+        v4 near = v_min_abs(d + 1, c);
+        fb |= go & ~changes & (near < e); /* part_in_doubt's question */
+        go &= changes & ~fb;
+        for (int r = 0; r < 4; r++)
+            if (go[r] && h[r].slot == slot)
+                x0[r] = (h[r].t - ta[r]) / (tb[r] - ta[r]);
+        if (!m4_any(go))
+            continue;
+        search4 S;
+        v_slab_root(d, c, ta, tb, x0, go, &S, &fb);
+        go &= ~fb;
+        m4 found = go & (S.t >= 0.0);
+        v4 tt = SEL(found, ta + S.t * (tb - ta), SPLAT(-1.0));
+        m4 u = {0, 0, 0, 0};
+        v_uncertain(d, &S, ta, tb, tt, span, e, go & (unc4 == 0), &u, &fb);
+        for (int r = 0; r < 4; r++) {
+            if (fb[r] || !go[r])
+                continue;
+            if (u[r] && !unc[r])
+                unc[r] = 1 + k;
+            if (found[r]) {
+                kh[r] = k;
+                thit[r] = tt[r];
+                done[r] = -1;
+            }
+        }
+        unc4 = (m4){unc[0], unc[1], unc[2], unc[3]};
+    }
+    unsigned left = 0;
+    for (int r = 0; r < 4; r++) {
+        if (fb[r]) {
+            left |= 1u << r;
+            continue;
+        }
+        size_t idx = (size_t)(q0 + r) * F->fr->width + p;
+        col[r]->k = kh[r];
+        F->depth[idx] = AS_DEPTH_MISS;
+        if (kh[r] >= 0) {
+            const float *sl = pl->slots + AS_PLAN_SLOT_FLOATS * (first + kh[r]);
+            col[r]->t = thit[r];
+            F->depth[idx] = (float)(sl[4] + thit[r] * (sl[5] - sl[4]));
+        }
+        F->unc[idx] = (unsigned char)unc[r];
+        h[r].slot = kh[r] >= 0 ? first + kh[r] : -1;
+        h[r].t = kh[r] >= 0 ? thit[r] : 0;
+    }
+    return left;
+}
+
+
+/* roots4_d with the degree a constant up to LANES_DEGREE, where its
+ * loops unroll and the coefficients stay in registers. */
+AS_AVX2_CLONES static unsigned roots4(const frame_in *F, int p, int q0,
+                                      span_px *const col[4], hint *h)
+{
+    switch (F->d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        return roots4_d(F, D, p, q0, col, h);
+        LANES_DEGREES(CASE)
+#undef CASE
+    default:
+        return 15; /* all four to root_pixel */
+    }
+}
+
+/* Pass 2 for pixel (p, q): a miss outside the active blocks, else
+ * root_pixel. */
 static void root_at(const frame_in *F, int p, int q, span_px *s, hint *h)
 {
     int W = F->fr->width;
@@ -1293,7 +1875,7 @@ static void root_at(const frame_in *F, int p, int q, span_px *s, hint *h)
         F->unc[idx] = 0;
         return;
     }
-    root_pixel(F, p, q, s, h, q % ROW_CHUNK ? F->depth[idx - W] : -1);
+    root_pixel(F, p, q, s, h);
 }
 
 /* Pixels p0..p1-1 (at most SPAN) of rows q0..q0+rows-1 (rows <=
@@ -1307,9 +1889,20 @@ static void trace_group(const frame_in *F, int q0, int rows, int p0, int p1,
     span_px px[ROW_CHUNK][SPAN];
     for (int r = 0; r < rows; r++)
         span_rays(F, q0 + r, p0, p1, px[r]);
-    for (int p = p0; p < p1; p++)
+    int lanes = rows == ROW_CHUNK && F->ro.method == AS_ROOT_BEZIER &&
+                F->d >= 1 && F->lanes;
+    for (int p = p0; p < p1; p++) {
+        span_px *col[ROW_CHUNK] = {0};
+        unsigned left = (1u << rows) - 1;
         for (int r = 0; r < rows; r++)
-            root_at(F, p, q0 + r, &px[r][p - p0], &h[r]);
+            col[r] = &px[r][p - p0];
+        if (lanes && col[0]->ok && col[1]->ok && col[2]->ok && col[3]->ok &&
+            col[0]->first == col[3]->first)
+            left = roots4(F, p, q0, col, h);
+        for (int r = 0; r < rows; r++)
+            if (left >> r & 1)
+                root_at(F, p, q0 + r, col[r], &h[r]);
+    }
     for (int r = 0; r < rows; r++)
         shade_span(F, q0 + r, p0, p1, px[r], &h[r]);
 }
@@ -1774,7 +2367,8 @@ static as_status draw_planned(as_cpu_renderer *r, const as_scene *scene,
     frame_in F = {.pl = pl, .fr = fr, .d = pl->deg, .n = pl->deg + 1,
                   .rl = as__plan_row_len(pl->deg), .rgba = rgba,
                   .depth = depth, .unc = r->unc, .blocks = r->blocks,
-                  .block_w = r->block_w, .bx = bx, .cols = r->cols};
+                  .block_w = r->block_w, .bx = bx, .cols = r->cols,
+                  .lanes = !r->one_ray};
     binom_init();
     as_clip_resolve(&scene->clip, &F.clip);
     as_style_resolve(&scene->style, &F.style);

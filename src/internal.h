@@ -621,6 +621,13 @@ as__format as__format_of(const char *name, const char *text);
 as_status as__import_jsurf(as_scene *s, const char *text, const char *name);
 as_status as__import_pic(as_scene *s, const char *text, const char *name);
 
+/* ---- the CPU ray caster (cpu_trace.c) ---- */
+
+/* With on, r's ray pass takes one ray at a time everywhere, not four in
+ * vector lanes where it can (roots4): the same pictures, bit for bit,
+ * which test_caster checks. */
+void as__cpu_one_ray(as_cpu_renderer *r, int on);
+
 /* ---- shading (shade.c) ---- */
 
 /* Shade one hit: unit normal n and unit direction towards the eye, both

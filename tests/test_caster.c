@@ -306,6 +306,57 @@ static void test_threads_same(void **state)
     as_cpu_renderer_destroy(r3);
 }
 
+/* The ray pass's four rays in vector lanes (roots4, degrees up to 8)
+ * draw what one ray at a time draws, bit for bit: every gallery surface
+ * of those degrees in its own clip and in the default sphere (its
+ * searches without hints, and its misses), at a size whose last group of
+ * rows is short and whose tiles end inside a group; then with several
+ * tiles and slabs, on three threads, without antialiasing. */
+static void test_lanes_same(void **state)
+{
+    (void)state;
+    enum { W = 67, H = 53 };
+    static const char *files[] = {
+        "barth6", "barth6cusps", "calypso", "cayley", "chair", "chmutov8",
+        "clebsch", "cube", "cyclide", "daisy", "diabolo", "dingdong",
+        "distel", "doublecone", "dullo", "eistuete", "endrass8", "heart",
+        "helix", "himmel", "kolibri", "kreisel", "kummer", "labs7",
+        "leopold", "miau", "nepali", "octdong", "pilzchen", "polsterzipf",
+        "quaste", "roman", "seepferdchen", "sphere", "tanglecube",
+        "togliatti", "torus", "tuelle", "twilight", "visavis", "whitney",
+        "zeck", "zitrus"};
+    static uint8_t a[4 * W * H], b[4 * W * H];
+    static float da[W * H], db[W * H];
+    const as_render_opts opts[] = {
+        {.threads = 1},
+        {.threads = 3, .tiles = 3, .slabs = 3, .no_antialias = 1}};
+    as_cpu_renderer *lanes, *one;
+    TU_OK(as_cpu_renderer_create(&lanes));
+    TU_OK(as_cpu_renderer_create(&one));
+    as__cpu_one_ray(one, 1);
+    int n = 0;
+    for (size_t i = 0; i < sizeof files / sizeof files[0]; i++)
+        for (int clip = 0; clip < 2; clip++)
+            for (int k = 0; k < 2; k++) {
+                scene_case c = {NULL, clip, 0};
+                char name[64];
+                snprintf(name, sizeof name, "%s.surf", files[i]);
+                c.file = name;
+                as_scene s;
+                load_case(&c, &s);
+                draw(lanes, &s, W, H, &opts[k], a, da, NULL);
+                draw(one, &s, W, H, &opts[k], b, db, NULL);
+                if (memcmp(a, b, sizeof a) || memcmp(da, db, sizeof da))
+                    fail_msg("%s (%s clip, options %d): lanes and one ray "
+                             "differ", name, clip ? "default" : "own", k);
+                as_scene_free(&s);
+                n++;
+            }
+    assert_int_equal(n, 4 * (int)(sizeof files / sizeof files[0]));
+    as_cpu_renderer_destroy(lanes);
+    as_cpu_renderer_destroy(one);
+}
+
 /* Bad options and scenes: AS_ERR_ARG with a message, nothing drawn. */
 /* A random unit vector, or (one in eight) an awkward one: zero, NaN,
  * or a copy of `like` (a view along the normal) or its negation. */
@@ -422,6 +473,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_shade_lanes),
+        cmocka_unit_test(test_lanes_same),
         cmocka_unit_test(test_contracts),
         cmocka_unit_test(test_threads_same),
         cmocka_unit_test(test_matches_reference),
