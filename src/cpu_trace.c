@@ -2151,6 +2151,115 @@ typedef struct aa_job {
     double *tables; /* per worker sample_table_reals x 2               */
 } aa_job;
 
+/* The four samples of pixel (p, q) in vector lanes (the lanes of
+ * roots4's searches, started from the pixel's own hit as trace_sample's
+ * are) where none needs the uncertain test: each lane's answer as
+ * trace_sample's, the same bits; the samples left to it in the return
+ * value's bits (all four where the test is due). */
+V4_INLINE unsigned samples4_d(const frame_in *F, int d, sample_tables *st,
+                              sample_batch *sb, int p, int q, float *out)
+{
+    const as_plan *pl = F->pl;
+    int first = pl->tile_slot[(size_t)(q / pl->th) * pl->tx + p / pl->tw];
+    size_t idx = (size_t)q * F->fr->width + p;
+    double w = F->depth[idx]; /* the pixel's hit */
+    const float *sl0 = pl->slots + AS_PLAN_SLOT_FLOATS * first;
+    if (F->unc[idx] & UNC_WAS)
+        return 15;
+    for (int s = 0; s < pl->slabs; s++)
+        if (F->round_err + sl0[AS_PLAN_SLOT_FLOATS * s + 8] > SAMPLE_CHECK_ERR)
+            return 15;
+    double n[4][3], f[4][3], bu[4][NMAX], dbu[4][NMAX], v[2];
+    m4 fb = {0, 0, 0, 0}, done = fb;
+    v4 a = SPLAT(0.0), b = SPLAT(0.0);
+    for (int k = 0; k < 4; k++) {
+        double ox = (k & 1) * 0.5 - 0.25, oy = (k >> 1) * 0.5 - 0.25;
+        float *o = out + 4 * k;
+        for (int i = 0; i < 3; i++)
+            o[i] = F->style.background[i];
+        o[3] = 0;
+        col_ray_at(F, p, k & 1 ? 2 : 1, q + oy, n[k], f[k]); /* at px */
+        if (!ray_interval(F, p, q, n[k], f[k], &a[k], &b[k])) {
+            done[k] = -1;
+            continue;
+        }
+        double u = (p - (int)sl0[6] + 0.5 + ox) / (sl0[1] - sl0[0]);
+        v[k >> 1] = (q + oy - sl0[2]) / (sl0[3] - sl0[2]);
+        basis_d(d, u, bu[k], dbu[k]);
+    }
+    for (int s = 0; s < pl->slabs && !m4_all(done | fb); s++) {
+        const float *sl = sl0 + AS_PLAN_SLOT_FLOATS * s;
+        double span = sl[5] - sl[4];
+        v4 ta = v4_dmax(SPLAT(0.0), (a - sl[4]) / span);
+        v4 tb = v4_dmin(SPLAT(1.0), (b - sl[4]) / span);
+        m4 go = ~done & ~fb & (tb > ta);
+        if (!m4_any(go))
+            continue;
+        ray ry[4];
+        const double *t[4];
+        v4 c[NMAX], x0 = SPLAT(-1.0);
+        double hint = (w - sl[4]) / (sl[5] - sl[4]);
+        hint = w >= 0 && hint >= 0 && hint <= 1 ? hint : -1;
+        for (int k = 0; k < 4; k++) {
+            if (!go[k]) {
+                ry[k].c[0] = 1, memset(ry[k].c + 1, 0, (size_t)d * sizeof *ry[k].c);
+            } else {
+                t[k] = sample_t(F, st, k >> 1, s, first + s, q, v[k >> 1]);
+                contract(F->n, F->rl, bu[k], t[k], ry[k].c);
+                if (hint >= ta[k] && hint <= tb[k])
+                    x0[k] = (hint - ta[k]) / (tb[k] - ta[k]);
+            }
+            for (int i = 0; i <= d; i++)
+                c[i][k] = ry[k].c[i];
+        }
+        go &= v_sign_change(d + 1, c); /* sample_root's first test */
+        if (!m4_any(go))
+            continue;
+        search4 S;
+        v_slab_root(d, c, ta, tb, x0, go, &S, &fb);
+        m4 hit = go & ~fb & (S.t >= 0.0);
+        for (int k = 0; k < 4; k++) {
+            if (!hit[k])
+                continue;
+            shade_lane *l = sb->lane + sb->m;
+            memcpy(l->r.c, ry[k].c, sizeof ry[k].c);
+            contract(F->n, F->rl, dbu[k], t[k], l->r.cu);
+            contract(F->n, F->rl, bu[k],
+                     sample_tv(F, st, k >> 1, s, first + s, v[k >> 1]),
+                     l->r.cv);
+            l->sl = sl;
+            l->px = p + ((k & 1) * 0.5 - 0.25);
+            l->py = q + ((k >> 1) * 0.5 - 0.25);
+            l->t = ta[k] + S.t[k] * (tb[k] - ta[k]);
+            memcpy(l->n, n[k], sizeof l->n);
+            memcpy(l->f, f[k], sizeof l->f);
+            out[4 * k + 3] = 1;
+            sb->out[sb->m++] = out + 4 * k;
+            if (sb->m == 4)
+                flush_samples(F, sb);
+        }
+        done |= hit;
+    }
+    return (unsigned)(fb[0] & 1) | (unsigned)(fb[1] & 1) << 1 |
+           (unsigned)(fb[2] & 1) << 2 | (unsigned)(fb[3] & 1) << 3;
+}
+
+/* samples4_d at a constant degree up to LANES_DEGREE (as roots4). */
+AS_AVX2_CLONES static unsigned samples4(const frame_in *F, sample_tables *st,
+                                        sample_batch *sb, int p, int q,
+                                        float *out)
+{
+    switch (F->d) {
+#define CASE(D)                                                               \
+    case D:                                                                   \
+        return samples4_d(F, D, st, sb, p, q, out);
+        LANES_DEGREES(CASE)
+#undef CASE
+    default:
+        return 15;
+    }
+}
+
 /* The 2x2 samples of silhouette pixels begin..end-1. */
 static void aa_body(void *arg, int worker, size_t begin, size_t end)
 {
@@ -2163,9 +2272,13 @@ static void aa_body(void *arg, int worker, size_t begin, size_t end)
     for (size_t i = begin; i < end; i++) {
         uint32_t e = j->edges[i];
         int p = (int)(e & 0xffffu), q = (int)(e >> 16);
+        float *out = j->samples + 16 * i;
+        unsigned left = 15;
+        if (j->F->lanes && j->F->ro.method == AS_ROOT_BEZIER)
+            left = samples4(j->F, &st, &sb, p, q, out);
         for (int k = 0; k < 4; k++)
-            trace_sample(j->F, &st, &sb, p, q, k,
-                         j->samples + 16 * i + 4 * k);
+            if (left >> k & 1)
+                trace_sample(j->F, &st, &sb, p, q, k, out + 4 * k);
     }
     flush_samples(j->F, &sb);
 }
