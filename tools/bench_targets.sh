@@ -48,7 +48,7 @@ row "Barth sextic 512² with AA: a frame (GL in float)" 25 \
     "llvmpipe as above without the double re-trace"
 row "Barth sextic 512² with AA: a frame (CPU ray caster)" 25 \
     "$(frame_ms caster_frames.csv "surfaces/barth6.surf (caster)" 512)" ms \
-    "scalar double arithmetic per pixel (root search; uncertain test; normal and shading) with no SIMD across pixels"
+    "the root search's dependent chains in double: four rays in vector lanes (0.73 of one ray's instructions; 0.78 of the CPU time with the lanes' shading) still wait on a division per Horner pass and on the slowest lane's Newton steps; the machine's speed on the day (GL's frame in float is the yardstick)"
 row "Chmutov 16 512² with AA: a frame (GL at the default precision)" 250 \
     "$(frame_ms pixels.csv surfaces/chmutov16.surf 512)" ms \
     "the double re-trace of the uncertain pixels and the contraction of every slab a ray crosses"
