@@ -9,8 +9,11 @@
  * traced again from f (retrace.c). Silhouette pixels get 2x2 samples as
  * in glsl/aa.comp.glsl, but with their rays formed exactly and checked
  * as a pixel's are (trace_sample). A pixel costs only its own work here:
- * no SIMD neighbours to wait for, no GL context to start (docs/DESIGN.md,
- * "The CPU ray caster").
+ * no GL context to start, and no neighbours to wait for but the three
+ * others of its vector where, up to degree 8, four rays go in lanes
+ * (roots4: four rows; samples4: a pixel's four samples) and four hits
+ * are shaded at once (shade_hits), with the same bits as one at a time
+ * (docs/DESIGN.md, "The CPU ray caster" and "Four rays at once").
  */
 #include "internal.h"
 
