@@ -1603,8 +1603,9 @@ V4_INLINE void v_lean_d(int d, const v4 *c, const m4 *gop, v4 *t, m4 *hit,
 }
 
 /* v_lean_d out of line, once per degree (its three uses inlined made
- * roots4 three times the code to compile). */
-AS_AVX2_CLONES __attribute__((noinline)) static void
+ * roots4 a quarter more code to compile; a function with clones is not
+ * inlined). */
+AS_AVX2_CLONES static void
 v_lean(int d, const v4 *c, const m4 *go, v4 *t, m4 *hit, v4 *floor, v4 *upto,
        m4 *fb)
 {
@@ -2181,11 +2182,13 @@ V4_INLINE unsigned samples4_d(const frame_in *F, int d, sample_tables *st,
         for (int i = 0; i < 3; i++)
             o[i] = F->style.background[i];
         o[3] = 0;
+        double ak, bk;
         col_ray_at(F, p, k & 1 ? 2 : 1, q + oy, n[k], f[k]); /* at px */
-        if (!ray_interval(F, p, q, n[k], f[k], &a[k], &b[k])) {
+        if (!ray_interval(F, p, q, n[k], f[k], &ak, &bk)) {
             done[k] = -1;
             continue;
         }
+        a[k] = ak, b[k] = bk;
         double u = (p - (int)sl0[6] + 0.5 + ox) / (sl0[1] - sl0[0]);
         v[k >> 1] = (q + oy - sl0[2]) / (sl0[3] - sl0[2]);
         basis_d(d, u, bu[k], dbu[k]);

@@ -134,9 +134,13 @@ static inline void v4_spec_pow(as__v4d *x, double e, unsigned n)
     *x = r;
 }
 
-AS_AVX2_CLONES void as__shade_lit4(const as_style *st, const double (*L)[3],
-                    const as__v4d nrm[3], const as__v4d view[3],
-                    float rgb[4][3])
+/* as__shade_lit4's body, cloned: static, as every cloned kernel here is
+ * (clang 14 emits no ifunc for an external function with clones that its
+ * own file does not call). */
+AS_AVX2_CLONES static void shade_lit4(const as_style *st,
+                                      const double (*L)[3],
+                                      const as__v4d nrm[3],
+                                      const as__v4d view[3], float rgb[4][3])
 {
     as__v4d nv = AS_V4_DOT(nrm, view), len;
     as__v4l front = nv >= 0.0;
@@ -173,6 +177,13 @@ AS_AVX2_CLONES void as__shade_lit4(const as_style *st, const double (*L)[3],
         for (int k = 0; k < 4; k++)
             rgb[k][i] = (float)c[k];
     }
+}
+
+void as__shade_lit4(const as_style *st, const double (*L)[3],
+                    const as__v4d nrm[3], const as__v4d view[3],
+                    float rgb[4][3])
+{
+    shade_lit4(st, L, nrm, view, rgb);
 }
 
 void as__shade(const as_style *st, const as_frustum *fr, const double nrm[3],
