@@ -290,10 +290,14 @@ FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all \
                 -fno-omit-frame-pointer
 # A smaller expansion budget (src/parse.c) keeps every run well under the
 # 2 s timeout, and so does a smaller octree budget (src/octree.c); the
-# refusal and budget paths are fuzzed all the same.
+# refusal and budget paths are fuzzed all the same. The CPU ray caster's
+# vector lanes are built for degree 6 only (src/cpu_trace.c,
+# LANES_DEGREES: all eight took clang five minutes with the sanitizers, one
+# takes 70 s); other degrees take its one-ray code, fuzzed all the same.
 FUZZ_CFLAGS  := -std=c11 -g -O1 -Wall -Wextra -D_DEFAULT_SOURCE -Isrc \
                 -I$(BUILD)/gen $(shell pkg-config --cflags libpng 2>/dev/null) \
-                $(PKG_CFLAGS) -DAS_EXPANSION_BUDGET=30000000 -DAS_OCTREE_WORK_BUDGET=3e6
+                $(PKG_CFLAGS) -DAS_EXPANSION_BUDGET=30000000 -DAS_OCTREE_WORK_BUDGET=3e6 \
+                '-DAS_LANES_DEGREES(X)=X(6)'
 FUZZ_LIBS    := $(shell pkg-config --libs libpng zlib 2>/dev/null) -lm -lpthread
 FUZZ_GL_SRCS := renderer.c gl.c gl_shader.c gl_kernels.c gl_cache.c gl_build.c ctx_egl.c ctx_osmesa.c \
                 ctx_lent.c

@@ -1308,7 +1308,11 @@ typedef as__v4l m4;
 /* roots4's loops over the coefficients, unrolled completely at the
  * degrees it is compiled for one at a time (up to LANES_DEGREE). */
 #define LANES_DEGREE 8
+#ifdef AS_LANES_DEGREES /* a build's own list (the fuzzers': fewer) */
+#define LANES_DEGREES AS_LANES_DEGREES
+#else
 #define LANES_DEGREES(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8)
+#endif
 #define LANES_UNROLL "GCC unroll 9"
 #define SEL AS_V4_SEL
 #define SPLAT AS_V4_SPLAT
